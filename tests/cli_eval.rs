@@ -1,4 +1,5 @@
 //! `vtla-eval robustness` end to end: output format and error handling.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Write;
 use std::process::{Command, Output};

@@ -1,5 +1,6 @@
 //! STL engine against an independent, naive evaluator written straight from the
 //! paper's definitions (O(T * window) loops), plus parser, JSON and graph checks.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeMap;
 

@@ -286,6 +286,40 @@ impl Formula {
         names.into_iter().map(str::to_owned).collect()
     }
 
+    /// A copy with every predicate renamed by `rename` (structure unchanged).
+    pub fn map_predicates(&self, rename: &impl Fn(&str) -> String) -> Formula {
+        let boxed = |f: &Formula| Box::new(f.map_predicates(rename));
+        match self {
+            Formula::True => Formula::True,
+            Formula::False => Formula::False,
+            Formula::Pred { name } => Formula::Pred { name: rename(name) },
+            Formula::Not { arg } => Formula::Not { arg: boxed(arg) },
+            Formula::And { args } => Formula::And {
+                args: args.iter().map(|a| a.map_predicates(rename)).collect(),
+            },
+            Formula::Or { args } => Formula::Or {
+                args: args.iter().map(|a| a.map_predicates(rename)).collect(),
+            },
+            Formula::Eventually { interval, arg } => Formula::Eventually {
+                interval: *interval,
+                arg: boxed(arg),
+            },
+            Formula::Always { interval, arg } => Formula::Always {
+                interval: *interval,
+                arg: boxed(arg),
+            },
+            Formula::Until {
+                interval,
+                left,
+                right,
+            } => Formula::Until {
+                interval: *interval,
+                left: boxed(left),
+                right: boxed(right),
+            },
+        }
+    }
+
     /// The time horizon: the number of steps after `t = 0` the formula can look
     /// at (sum of upper bounds along the deepest path). A trace of
     /// `horizon() + 1` samples has no clipped windows at `t = 0`.

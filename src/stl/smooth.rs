@@ -288,8 +288,8 @@ impl<T: Real> SmoothMonitor<T> {
                     }
                 }
                 Node::Until { a, b, left, right } => {
-                    for t in lo..=hi {
-                        out[t] = if t + a >= n {
+                    for (t, o) in out.iter_mut().enumerate().take(hi + 1).skip(lo) {
+                        *o = if t + a >= n {
                             T::neg_infinity()
                         } else {
                             until_forward(

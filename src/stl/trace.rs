@@ -23,7 +23,7 @@ impl<T: Real> Trace<T> {
         if len == 0 {
             return Err(StlError::EmptyTrace);
         }
-        if values.len() % len != 0 {
+        if !values.len().is_multiple_of(len) {
             return Err(StlError::BadTraceShape {
                 values: values.len(),
                 len,

@@ -1,0 +1,15 @@
+//! The Panda tabletop domain: scene sampling ([`PandaScene`], [`SceneConfig`])
+//! and STL task sampling ([`PandaTask`], [`Family`]) following REFERENCE
+//! section 3.
+//!
+//! Data flow: `(seed, record)` -> [`crate::seed::record_rng`] -> task skeleton
+//! (family, formula shape, how many targets and which sit under OR nodes) ->
+//! scene objects placed with rejection -> formula with object identities ->
+//! [`vtla::stl::TaskGraph`] for the model and predicate geometry for the
+//! expert solver and the evaluation.
+
+mod scene;
+mod tasks;
+
+pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
+pub use tasks::{Family, PandaTask, TaskError, goal_predicate, obstacle_predicate};

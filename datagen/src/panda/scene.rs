@@ -1,0 +1,284 @@
+//! [`PandaScene`]: targets (cubes) and obstacles (spheres) on the table,
+//! sampled with the reference distributions and rejection rules.
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+use vtla::scene::{MAX_OBJECTS, ObjectRole, SceneObject, Shape};
+
+/// Scene sampling failures.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// More objects than identities.
+    #[error("{targets} targets + {obstacles} obstacles exceed the {MAX_OBJECTS} object identities")]
+    TooManyObjects {
+        /// Targets asked for.
+        targets: usize,
+        /// Obstacles asked for.
+        obstacles: usize,
+    },
+    /// Rejection sampling gave up.
+    #[error("no valid placement of {objects} objects after {attempts} attempts")]
+    NoPlacement {
+        /// Objects to place.
+        objects: usize,
+        /// Scene attempts made.
+        attempts: usize,
+    },
+}
+
+/// Distributions of the Panda scenes (REFERENCE section 3). Lengths in metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SceneConfig {
+    /// Table top height (default: 0.62).
+    pub table_z: f64,
+    /// Cube half-size range `a ~ U(lo, hi)` (default: [0.03, 0.05]).
+    pub cube_half_size: [f64; 2],
+    /// Target centre x range before the `a` inset (default: [0.25, 0.65]).
+    pub target_x: [f64; 2],
+    /// Target centre y range before the `a` inset (default: [-0.5, 0.5]).
+    pub target_y: [f64; 2],
+    /// x range for targets that are children of OR nodes: the whole table with
+    /// a 0.05 m margin (default: [0.05, 0.85]).
+    pub or_target_x: [f64; 2],
+    /// y range for targets under OR nodes (default: [-0.70, 0.70]).
+    pub or_target_y: [f64; 2],
+    /// Obstacle radius range (default: [0.05, 0.10]).
+    pub obstacle_radius: [f64; 2],
+    /// Probabilities of 0, 1, ... obstacles (default: [.2, .15, .15, .15, .15, .1, .1]).
+    pub obstacle_count_probs: Vec<f64>,
+    /// Probability that an obstacle floats instead of resting on the table
+    /// ("half on the table, half floating"; default: 0.5).
+    pub float_probability: f64,
+    /// A floating sphere's centre is at `table_z + r + U(lo, hi)` (default: [0.0, 0.5]).
+    pub float_height: [f64; 2],
+    /// Minimum gap `||c1 - c2|| - sqrt(3)(s1 + s2)` between objects (default: 0.01).
+    pub min_gap: f64,
+    /// Minimum distance from the arm skeleton at q0, plus `sqrt(3) s` (default: 0.3).
+    pub skeleton_clearance: f64,
+    /// Object draws in all before giving up: each object is redrawn up to 100
+    /// times, and the scene restarted when one does not fit (default: 1000).
+    pub max_attempts: usize,
+}
+
+impl Default for SceneConfig {
+    fn default() -> Self {
+        SceneConfig {
+            table_z: 0.62,
+            cube_half_size: [0.03, 0.05],
+            target_x: [0.25, 0.65],
+            target_y: [-0.5, 0.5],
+            or_target_x: [0.05, 0.85],
+            or_target_y: [-0.70, 0.70],
+            obstacle_radius: [0.05, 0.10],
+            obstacle_count_probs: vec![0.2, 0.15, 0.15, 0.15, 0.15, 0.1, 0.1],
+            float_probability: 0.5,
+            float_height: [0.0, 0.5],
+            min_gap: 0.01,
+            skeleton_clearance: 0.3,
+            max_attempts: 1000,
+        }
+    }
+}
+
+impl SceneConfig {
+    /// Draws the obstacle count from [`SceneConfig::obstacle_count_probs`].
+    pub fn sample_obstacle_count<R: Rng + ?Sized>(&self, rng: &mut R) -> usize {
+        let total: f64 = self.obstacle_count_probs.iter().sum();
+        let mut u = rng.random_range(0.0..total.max(f64::MIN_POSITIVE));
+        for (k, p) in self.obstacle_count_probs.iter().enumerate() {
+            if u < *p {
+                return k;
+            }
+            u -= p;
+        }
+        self.obstacle_count_probs.len().saturating_sub(1)
+    }
+}
+
+/// The arm at its start pose as a polyline through its joint origins (world
+/// frame), for the placement clearance rule.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Skeleton {
+    /// Polyline vertices, base to flange.
+    pub points: Vec<Vector3<f64>>,
+}
+
+impl Skeleton {
+    /// The Panda at [`vtla::robot::PANDA_Q0`]: the world-frame origins of
+    /// `panda_link0` .. `panda_link8` and `panda_hand` (base at
+    /// [`vtla::robot::PANDA_BASE_XYZ`]), from the embedded URDF's FK.
+    pub fn panda_q0() -> Result<Skeleton, vtla::robot::RobotError> {
+        use vtla::robot::{PANDA_Q0, Robot, panda_base};
+        let robot = Robot::panda()?;
+        let chain = robot.panda_arm_chain()?;
+        let frames = chain.fk(&PANDA_Q0)?;
+        let base = panda_base();
+        let mut points = Vec::new();
+        for name in (0..=8)
+            .map(|i| format!("panda_link{i}"))
+            .chain(["panda_hand".to_owned()])
+        {
+            let i = chain.link_index(&name)?;
+            points.push((base * frames[i]).translation.vector);
+        }
+        Ok(Skeleton { points })
+    }
+
+    /// Distance from `p` to the nearest polyline segment.
+    pub fn distance(&self, p: &Vector3<f64>) -> f64 {
+        match self.points.as_slice() {
+            [] => f64::INFINITY,
+            [only] => (p - only).norm(),
+            pts => pts
+                .windows(2)
+                .map(|w| {
+                    let (a, b) = (w[0], w[1]);
+                    let ab = b - a;
+                    let len2 = ab.norm_squared();
+                    let s = if len2 == 0.0 {
+                        0.0
+                    } else {
+                        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+                    };
+                    (p - (a + s * ab)).norm()
+                })
+                .fold(f64::INFINITY, f64::min),
+        }
+    }
+}
+
+/// One tabletop scene: targets first (in the task's slot order), then obstacles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PandaScene {
+    /// All objects, with distinct identities.
+    pub objects: Vec<SceneObject>,
+}
+
+impl PandaScene {
+    /// Samples `under_or.len()` targets (`under_or[k]`: target `k` is a child of
+    /// an OR node and may use the whole table) and `n_obstacles` obstacles.
+    /// Identities are a uniformly random choice of distinct ids in `0..11`, so an
+    /// id says nothing about an object's role or place.
+    pub fn sample<R: Rng + ?Sized>(
+        rng: &mut R,
+        cfg: &SceneConfig,
+        skeleton: &Skeleton,
+        under_or: &[bool],
+        n_obstacles: usize,
+    ) -> Result<PandaScene, SceneError> {
+        let n = under_or.len() + n_obstacles;
+        if n > MAX_OBJECTS {
+            return Err(SceneError::TooManyObjects {
+                targets: under_or.len(),
+                obstacles: n_obstacles,
+            });
+        }
+        let mut ids: Vec<u32> = (0..MAX_OBJECTS as u32).collect();
+        ids.shuffle(rng);
+        let sqrt3 = 3f64.sqrt();
+        // Objects are placed one at a time, each redrawn until it fits among the
+        // ones already placed (up to `OBJECT_TRIES`); a scene whose object does
+        // not fit is restarted, up to `max_attempts` times in all.
+        const OBJECT_TRIES: usize = 100;
+        for _ in 0..cfg.max_attempts.div_ceil(OBJECT_TRIES).max(1) {
+            let mut objects: Vec<SceneObject> = Vec::with_capacity(n);
+            'objects: for k in 0..n {
+                for _ in 0..OBJECT_TRIES {
+                    let obj = if k < under_or.len() {
+                        sample_target(rng, cfg, ids[k], under_or[k])
+                    } else {
+                        sample_obstacle(rng, cfg, ids[k])
+                    };
+                    let c = Vector3::from(obj.centre);
+                    let clear_arm =
+                        skeleton.distance(&c) >= cfg.skeleton_clearance + sqrt3 * obj.size;
+                    let clear_others = objects.iter().all(|o| {
+                        (Vector3::from(o.centre) - c).norm() - sqrt3 * (o.size + obj.size)
+                            >= cfg.min_gap
+                    });
+                    if clear_arm && clear_others {
+                        objects.push(obj);
+                        continue 'objects;
+                    }
+                }
+                break;
+            }
+            if objects.len() == n {
+                return Ok(PandaScene { objects });
+            }
+        }
+        Err(SceneError::NoPlacement {
+            objects: n,
+            attempts: cfg.max_attempts,
+        })
+    }
+
+    /// The targets, in slot order.
+    pub fn targets(&self) -> impl Iterator<Item = &SceneObject> {
+        self.objects.iter().filter(|o| o.role == ObjectRole::Target)
+    }
+
+    /// The obstacles.
+    pub fn obstacles(&self) -> impl Iterator<Item = &SceneObject> {
+        self.objects
+            .iter()
+            .filter(|o| o.role == ObjectRole::Obstacle)
+    }
+}
+
+fn sample_target<R: Rng + ?Sized>(
+    rng: &mut R,
+    cfg: &SceneConfig,
+    id: u32,
+    under_or: bool,
+) -> SceneObject {
+    let a = rng.random_range(cfg.cube_half_size[0]..=cfg.cube_half_size[1]);
+    let (xr, yr) = if under_or {
+        (cfg.or_target_x, cfg.or_target_y)
+    } else {
+        (cfg.target_x, cfg.target_y)
+    };
+    SceneObject {
+        id,
+        role: ObjectRole::Target,
+        shape: Shape::Cube,
+        centre: [
+            uniform(rng, xr[0] + a, xr[1] - a),
+            uniform(rng, yr[0] + a, yr[1] - a),
+            cfg.table_z + a,
+        ],
+        size: a,
+    }
+}
+
+fn sample_obstacle<R: Rng + ?Sized>(rng: &mut R, cfg: &SceneConfig, id: u32) -> SceneObject {
+    let r = rng.random_range(cfg.obstacle_radius[0]..=cfg.obstacle_radius[1]);
+    let lift = if rng.random_bool(cfg.float_probability.clamp(0.0, 1.0)) {
+        uniform(rng, cfg.float_height[0], cfg.float_height[1])
+    } else {
+        0.0
+    };
+    SceneObject {
+        id,
+        role: ObjectRole::Obstacle,
+        shape: Shape::Sphere,
+        centre: [
+            uniform(rng, cfg.target_x[0] + r, cfg.target_x[1] - r),
+            uniform(rng, cfg.target_y[0] + r, cfg.target_y[1] - r),
+            cfg.table_z + r + lift,
+        ],
+        size: r,
+    }
+}
+
+fn uniform<R: Rng + ?Sized>(rng: &mut R, lo: f64, hi: f64) -> f64 {
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
+}

@@ -1,0 +1,239 @@
+//! Panda scenes and task families: well-formed formulas over existing objects,
+//! the reference distributions and rejection rules, determinism.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeSet;
+
+use nalgebra::Vector3;
+use vtla::scene::{ObjectRole, Shape};
+use vtla::stl::{Formula, NodeType};
+use vtla_datagen::panda::{Family, PandaTask, SceneConfig, Skeleton};
+use vtla_datagen::seed::record_rng;
+
+fn tasks(family: Option<Family>, n: u64) -> Vec<PandaTask> {
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    (0..n)
+        .map(|i| PandaTask::sample(&mut record_rng(11, i), &cfg, &skeleton, family).unwrap())
+        .collect()
+}
+
+/// Strips the obstacle conjuncts `G[0,64] !obs_*`.
+fn task_part(t: &PandaTask) -> Formula {
+    let n_obs = t.scene.obstacles().count();
+    if n_obs == 0 {
+        return t.formula.clone();
+    }
+    let Formula::And { args } = &t.formula else {
+        panic!("obstacles are conjoined")
+    };
+    for g in &args[1..] {
+        assert!(g.to_string().starts_with("G[0,64] !obs_O"), "{g}");
+    }
+    assert_eq!(args.len(), n_obs + 1);
+    args[0].clone()
+}
+
+#[test]
+fn every_family_is_well_formed_over_existing_objects() {
+    for family in Family::ALL {
+        for t in tasks(Some(family), 60) {
+            t.formula.validate().unwrap();
+            let text = t.text();
+            assert_eq!(text.parse::<Formula>().unwrap(), t.formula, "{text}");
+            let aps = t.aps();
+            for p in t.formula.predicates() {
+                assert!(aps.contains_key(&p), "{p} has no object in {text}");
+            }
+            let g = t.graph().unwrap();
+            assert!(
+                g.nodes
+                    .iter()
+                    .filter(|n| n.kind == NodeType::Pred)
+                    .all(|n| n.object.is_some())
+            );
+            // Every target is used by the formula, every obstacle is avoided.
+            let used: BTreeSet<String> = t.formula.predicates().into_iter().collect();
+            assert_eq!(used.len(), t.scene.objects.len(), "{text}");
+            assert_eq!(t.formula_id().len(), 16);
+        }
+    }
+}
+
+fn windows_of(f: &Formula, out: &mut Vec<(NodeKind, u32, u32)>) {
+    let kind = match f {
+        Formula::Eventually { .. } => Some(NodeKind::F),
+        Formula::Always { .. } => Some(NodeKind::G),
+        Formula::Until { .. } => Some(NodeKind::U),
+        _ => None,
+    };
+    if let (
+        Some(k),
+        Formula::Eventually { interval, .. }
+        | Formula::Always { interval, .. }
+        | Formula::Until { interval, .. },
+    ) = (kind, f)
+    {
+        out.push((k, interval.a(), interval.b()));
+    }
+    for c in f.children() {
+        windows_of(c, out);
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NodeKind {
+    F,
+    G,
+    U,
+}
+
+#[test]
+fn family_shapes_follow_the_reference() {
+    for t in tasks(Some(Family::ReachStay), 100) {
+        let f = task_part(&t);
+        let Formula::Eventually { interval, arg } = &f else {
+            panic!("{f}")
+        };
+        assert!(
+            (32..=62).contains(&interval.a()) && interval.b() > interval.a() && interval.b() <= 63
+        );
+        match arg.as_ref() {
+            Formula::Pred { .. } => {}
+            Formula::Always { interval, arg } => {
+                assert_eq!(interval.a(), 0);
+                assert!((3..=9).contains(&interval.b()));
+                assert!(matches!(arg.as_ref(), Formula::Pred { .. }));
+            }
+            other => panic!("{other}"),
+        }
+        assert_eq!(t.scene.targets().count(), 1);
+    }
+    for t in tasks(Some(Family::Sequential), 100) {
+        let f = task_part(&t);
+        let mut w = Vec::new();
+        windows_of(&f, &mut w);
+        assert!((2..=3).contains(&w.len()), "{f}");
+        assert!(
+            w.iter()
+                .all(|&(k, a, b)| k == NodeKind::F && a <= 7 && (56..=63).contains(&b))
+        );
+        assert_eq!(t.scene.targets().count(), w.len());
+    }
+    let mut patterns = BTreeSet::new();
+    for t in tasks(Some(Family::Until), 200) {
+        let f = task_part(&t);
+        let Formula::And { args } = &f else {
+            panic!("{f}")
+        };
+        let shape: Vec<&str> = args
+            .iter()
+            .map(|a| match a {
+                Formula::Until { interval, left, .. } => {
+                    assert_eq!((interval.a(), interval.b()), (0, 64));
+                    assert!(matches!(left.as_ref(), Formula::Not { .. }));
+                    "U"
+                }
+                Formula::Eventually { interval, .. } => {
+                    assert_eq!((interval.a(), interval.b()), (0, 64));
+                    "F"
+                }
+                other => panic!("{other}"),
+            })
+            .collect();
+        patterns.insert(shape.join(""));
+    }
+    // A,B|A ; A,B|B,C|A ; A,B|A,C|A ; B,A|C,A|B|C ; A,B|C,D|A|C
+    let want: BTreeSet<String> = ["UF", "UUF", "UUFF"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(patterns, want);
+    let mut max_targets = 0;
+    for t in tasks(Some(Family::AndOr), 300) {
+        let f = task_part(&t);
+        assert!(matches!(f, Formula::And { .. } | Formula::Or { .. }));
+        max_targets = max_targets.max(t.scene.targets().count());
+        let mut w = Vec::new();
+        windows_of(&f, &mut w);
+        assert!(w.iter().all(|&(k, a, b)| match k {
+            NodeKind::F => b > a && b <= 63,
+            NodeKind::G => a == 0 && (3..=9).contains(&b),
+            NodeKind::U => false,
+        }));
+    }
+    assert!(max_targets >= 5 && max_targets <= 8, "{max_targets}");
+}
+
+#[test]
+fn scenes_obey_placement_rules() {
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let sqrt3 = 3f64.sqrt();
+    let mut counts = [0usize; 7];
+    let n = 1500;
+    for t in tasks(None, n) {
+        let objs = &t.scene.objects;
+        let ids: BTreeSet<u32> = objs.iter().map(|o| o.id).collect();
+        assert_eq!(ids.len(), objs.len());
+        assert!(ids.iter().all(|&i| i < 11));
+        for (i, a) in objs.iter().enumerate() {
+            let ca = Vector3::from(a.centre);
+            assert!(skeleton.distance(&ca) >= 0.3 + sqrt3 * a.size - 1e-12);
+            for b in &objs[i + 1..] {
+                let gap = (ca - Vector3::from(b.centre)).norm() - sqrt3 * (a.size + b.size);
+                assert!(gap >= 0.01 - 1e-12, "gap {gap}");
+            }
+            match a.role {
+                ObjectRole::Target => {
+                    assert_eq!(a.shape, Shape::Cube);
+                    assert!((0.03..=0.05).contains(&a.size));
+                    assert!((a.centre[2] - (0.62 + a.size)).abs() < 1e-12);
+                    assert!(a.centre[0] >= 0.05 + a.size && a.centre[0] <= 0.85 - a.size);
+                    assert!(a.centre[1].abs() <= 0.70 - a.size);
+                }
+                ObjectRole::Obstacle => {
+                    assert_eq!(a.shape, Shape::Sphere);
+                    assert!((0.05..=0.10).contains(&a.size));
+                    let z = a.centre[2] - 0.62 - a.size;
+                    assert!((-1e-12..=0.5).contains(&z), "{z}");
+                    assert!(a.centre[0] >= 0.25 + a.size && a.centre[0] <= 0.65 - a.size);
+                }
+                _ => panic!("unexpected role"),
+            }
+        }
+        let n_obs = t.scene.obstacles().count();
+        if t.scene.targets().count() + 6 <= 11 {
+            counts[n_obs] += 1;
+        }
+    }
+    let total: usize = counts.iter().sum();
+    for (k, p) in cfg.obstacle_count_probs.iter().enumerate() {
+        let freq = counts[k] as f64 / total as f64;
+        // 1500 draws: the binomial std is at most 0.013; allow 4 sigma.
+        assert!((freq - p).abs() < 0.052, "count {k}: {freq} vs {p}");
+    }
+}
+
+#[test]
+fn q0_skeleton_matches_reference_flange() {
+    let s = Skeleton::panda_q0().unwrap();
+    // REFERENCE: link8 at (0.5391, 0, 1.0465) at q0 with the base at (0, 0, 0.6).
+    let link8 = s.points[9 - 1];
+    assert!(
+        (link8 - Vector3::new(0.5391, 0.0, 1.0465)).norm() < 1e-3,
+        "{link8}"
+    );
+    assert_eq!(s.points[0], Vector3::new(0.0, 0.0, 0.6));
+    assert!((s.distance(&Vector3::new(0.0, 0.5, 0.8)) - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn tasks_are_reproducible_from_seed_and_index() {
+    let a = tasks(None, 20);
+    let b = tasks(None, 20);
+    assert_eq!(a, b);
+    let families: BTreeSet<Family> = a.iter().map(|t| t.family).collect();
+    assert!(families.len() >= 3);
+    assert_ne!(a[0], a[1]);
+}
