@@ -5,6 +5,21 @@
 //!   [`stl::SmoothMonitor`]), geometric predicates and the coordinate-free task
 //!   graph ([`stl::TaskGraph`]) that the model consumes.
 //!
+//! - [`camera`]: pinhole and raster view models, Foxglove camera
+//!   calibration, and object centre -> visual-token indices
+//!   ([`camera::PinholeCamera`], [`camera::PandaView`], [`camera::TokenGrid`]).
+//!
+//! - [`palette`]: identity palettes (`legacy`, `unique`) and every scene
+//!   colour, documented in one place ([`palette::Palette`]).
+//!
+//! - [`robot`]: robot models from URDF ([`robot::Robot`], [`robot::Robot::panda`]),
+//!   `f64` forward kinematics and Jacobians ([`robot::Chain`]), parry collision
+//!   queries and swept trajectory checks ([`robot::CollisionModel`]), IK and a
+//!   rapier multibody ([`robot::RapierArm`]).
+//!
+//! - [`eval`]: signals files and robustness output of `vtla-eval`
+//!   ([`eval::SignalsFile`]).
+//!
 //! - [`scene`]: identified scene objects ([`scene::SceneObject`]) shared by
 //!   samplers, task graphs and renderers.
 //!
@@ -12,5 +27,9 @@
 //! satisfy them with this engine) to `vtla-train` and `vtla-eval` (which score
 //! generated trajectories with the same engine).
 
+pub mod camera;
+pub mod eval;
+pub mod palette;
+pub mod robot;
 pub mod scene;
 pub mod stl;

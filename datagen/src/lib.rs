@@ -4,3 +4,18 @@
 //! sampling, expert trajectories, rendering and MCAP writing live here as
 //! submodules (filled in by later work). The `datagen` binary in `main.rs` is a
 //! thin command-line front end over this library.
+//!
+//! - [`panda`]: tabletop scenes and the four STL task families
+//!   ([`panda::PandaTask`]); the expert solver comes next.
+//! - [`summary`]: `summary.json` of a dataset, shared by both domains.
+//! - [`antmaze`]: the AntMaze domain: maze, rapier3d ant, CPG gait, waypoint
+//!   follower, A* planner, four task families with calibrated, verified formulas.
+//! - [`seed`]: per-record RNGs, the determinism contract ([`seed::record_rng`]).
+//! - [`render`]: headless wgpu renderer (Panda camera views), AntMaze semantic
+//!   rasters and contact sheets; cameras and palettes come from `vtla`.
+
+pub mod antmaze;
+pub mod panda;
+pub mod render;
+pub mod seed;
+pub mod summary;

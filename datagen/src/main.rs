@@ -2,15 +2,45 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
+
+mod antmaze_cmd;
+mod panda_cmd;
+mod render_cmd;
+mod robot_cmd;
 
 /// Generate vtla datasets (robot summaries for now; scenes and episodes follow).
 #[derive(Debug, Parser)]
-#[command(name = "datagen", version, about)]
-struct Args {}
+#[command(name = "datagen", version, about, args_conflicts_with_subcommands = true)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Without a subcommand: generate a dataset (`--domain antmaze --records N --out DIR`).
+    #[command(flatten)]
+    generate: antmaze_cmd::GenerateArgs,
+}
 
-fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("datagen has no subcommands yet")
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Render one record's views into a contact sheet PNG.
+    Render(render_cmd::RenderArgs),
+    /// Load a URDF and print its summary, or forward kinematics as JSON.
+    Robot(robot_cmd::RobotArgs),
+}
+
+fn run(args: Args) -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match args.command {
+        Some(Command::Render(a)) => render_cmd::run(a),
+        Some(Command::Robot(a)) => robot_cmd::run(a),
+        None => antmaze_cmd::run(args.generate),
+    }
 }
 
 fn main() -> ExitCode {

@@ -8,8 +8,12 @@
 //! [`vtla::stl::TaskGraph`] for the model and predicate geometry for the
 //! expert solver and the evaluation.
 
+mod generate;
 mod scene;
+mod solver;
 mod tasks;
 
+pub use generate::{PandaConfig, PandaOutcome, PandaRecord, generate, generate_record};
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
+pub use solver::{DT, Demonstration, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig};
 pub use tasks::{Family, PandaTask, TaskError, goal_predicate, obstacle_predicate};

@@ -1,0 +1,32 @@
+//! [`AntMazeError`]: the error type of the AntMaze subsystem.
+
+/// Errors of the AntMaze domain.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AntMazeError {
+    /// A maze text file is malformed.
+    #[error("maze text line {line}: {message}")]
+    MazeParse {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A cell outside the map or inside a wall was used as a free cell.
+    #[error("cell ({row}, {col}) is not a free cell of the maze")]
+    NotFree {
+        /// Row index.
+        row: usize,
+        /// Column index.
+        col: usize,
+    },
+    /// Serialising a record failed.
+    #[error("serialising an AntMaze record")]
+    Json(#[from] serde_json::Error),
+    /// Writing output failed.
+    #[error("writing AntMaze output")]
+    Io(#[from] std::io::Error),
+}
+
+/// Result alias of the AntMaze subsystem.
+pub type Result<T> = std::result::Result<T, AntMazeError>;

@@ -1,0 +1,128 @@
+//! [`generate`]: Panda records in parallel, each from `record_rng(seed, i)`.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use vtla::scene::SceneObject;
+use vtla::stl::Formula;
+
+use super::scene::{SceneConfig, Skeleton};
+use super::solver::{Demonstration, PandaSolver, SolverConfig};
+use super::tasks::{Family, PandaTask};
+use crate::seed::record_rng;
+use crate::summary::{RecordTally, Summary};
+
+/// Panda generation settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PandaConfig {
+    /// Scene distributions.
+    pub scene: SceneConfig,
+    /// Expert solver options.
+    pub solver: SolverConfig,
+}
+
+/// One generated record (written only when it has a verified demonstration).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PandaRecord {
+    /// Record index.
+    pub index: u64,
+    /// Family.
+    pub family: Family,
+    /// Family code 0..3.
+    pub family_code: u8,
+    /// Canonical formula text.
+    pub formula: String,
+    /// The formula's JSON form.
+    pub formula_json: Formula,
+    /// Stable formula id (split key).
+    pub formula_id: String,
+    /// Scene objects (targets, then obstacles).
+    pub objects: Vec<SceneObject>,
+    /// Verified demonstrations.
+    pub demos: Vec<Demonstration>,
+}
+
+/// A record's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PandaOutcome {
+    /// Record index.
+    pub index: u64,
+    /// Family.
+    pub family: Option<Family>,
+    /// The record, if solved.
+    pub record: Option<PandaRecord>,
+    /// Why not.
+    pub failure: Option<String>,
+}
+
+/// Makes record `index`.
+pub fn generate_record(
+    solver: &PandaSolver,
+    skeleton: &Skeleton,
+    cfg: &PandaConfig,
+    seed: u64,
+    index: u64,
+) -> PandaOutcome {
+    let mut rng = record_rng(seed, index);
+    let task = match PandaTask::sample(&mut rng, &cfg.scene, skeleton, None) {
+        Ok(t) => t,
+        Err(e) => {
+            return PandaOutcome { index, family: None, record: None, failure: Some(format!("scene: {e}")) };
+        }
+    };
+    let report = solver.solve(&task, &cfg.solver, &mut rng);
+    if report.demos.is_empty() {
+        tracing::debug!(index, formula = %task.text(), "no verified demonstration");
+        return PandaOutcome {
+            index,
+            family: Some(task.family),
+            record: None,
+            failure: Some("no_verified_demonstration".into()),
+        };
+    }
+    PandaOutcome {
+        index,
+        family: Some(task.family),
+        record: Some(PandaRecord {
+            index,
+            family: task.family,
+            family_code: task.family.code(),
+            formula: task.text(),
+            formula_id: task.formula_id(),
+            formula_json: task.formula.clone(),
+            objects: task.scene.objects.clone(),
+            demos: report.demos,
+        }),
+        failure: None,
+    }
+}
+
+/// Generates records `0..records` in rayon's current pool, calling `progress`
+/// after each; outcomes are in index order whatever the thread count.
+pub fn generate(
+    cfg: &PandaConfig,
+    seed: u64,
+    records: u64,
+    progress: &(dyn Fn(bool) + Sync),
+) -> Result<(Vec<PandaOutcome>, Summary), vtla::robot::RobotError> {
+    let solver = PandaSolver::new()?;
+    let skeleton = Skeleton::panda_q0()?;
+    let t0 = Instant::now();
+    let outcomes: Vec<PandaOutcome> = (0..records)
+        .into_par_iter()
+        .map(|i| {
+            let o = generate_record(&solver, &skeleton, cfg, seed, i);
+            progress(o.record.is_some());
+            o
+        })
+        .collect();
+    let tallies = outcomes.iter().map(|o| RecordTally {
+        family: o.family.map_or(u8::MAX, Family::code),
+        demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
+        failure: o.failure.clone(),
+    });
+    let summary = Summary::new(tallies, 4, t0.elapsed().as_secs_f64());
+    Ok((outcomes, summary))
+}

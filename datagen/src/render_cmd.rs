@@ -1,0 +1,114 @@
+//! `datagen render`: writes a contact sheet of one record's views.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use vtla::palette::Palette;
+use vtla_datagen::antmaze::{Family as AntFamily, Maze, TaskPlan};
+use vtla_datagen::panda::{PandaTask, SceneConfig, Skeleton};
+use vtla_datagen::render::{
+    ContactSheet, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RASTER_SIZE,
+    TableScene, write_png,
+};
+use vtla_datagen::seed::record_rng;
+
+/// Domain to render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Domain {
+    /// Franka Panda table-top scenes: "custom" and "bird's-eye" camera views.
+    Panda,
+    /// AntMaze: map and targets semantic rasters.
+    Antmaze,
+}
+
+/// Palette names for the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PaletteArg {
+    /// Class colours (Panda) / id mod 6 (AntMaze).
+    Legacy,
+    /// One colour per identity O0..O10.
+    Unique,
+}
+
+/// Arguments of `datagen render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Domain of the record.
+    #[arg(long, value_enum)]
+    domain: Domain,
+    /// Dataset seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Record index within the dataset.
+    #[arg(long, default_value_t = 0)]
+    record: u64,
+    /// Output PNG (contact sheet of the record's views).
+    #[arg(long)]
+    out: PathBuf,
+    /// Identity palette.
+    #[arg(long, value_enum, default_value = "unique")]
+    palette: PaletteArg,
+    /// Panda image width and height in pixels.
+    #[arg(long, default_value_t = 128)]
+    size: u32,
+    /// Panda: draw a floor plane at z = 0.
+    #[arg(long)]
+    floor: bool,
+}
+
+/// Runs `datagen render`.
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let palette = match args.palette {
+        PaletteArg::Legacy => Palette::Legacy,
+        PaletteArg::Unique => Palette::Unique,
+    };
+    let mut sheet = ContactSheet::new();
+    // The objects are those of record `record` of a dataset with `seed`: the
+    // same RNG stream and the same first draws as the generators.
+    let mut rng = record_rng(args.seed, args.record);
+    let tile = match args.domain {
+        Domain::Panda => {
+            let skeleton = Skeleton::panda_q0().context("building the arm skeleton at q0")?;
+            let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None)
+                .context("sampling the Panda scene")?;
+            tracing::info!(formula = %task.text(), "record");
+            let config = PandaRenderConfig {
+                width: args.size,
+                height: args.size,
+                ..Default::default()
+            };
+            let mut renderer = PandaRenderer::new(config).context("creating the renderer")?;
+            let scene = TableScene {
+                objects: task.scene.objects,
+                palette,
+                floor: args.floor,
+            };
+            for img in renderer
+                .render(&scene)
+                .context("rendering the Panda views")?
+            {
+                sheet.push(img);
+            }
+            args.size.max(256)
+        }
+        Domain::Antmaze => {
+            let maze = Maze::large();
+            let family = AntFamily::ALL[(args.record % 4) as usize];
+            let plan = TaskPlan::sample(&maze, family, &mut rng)
+                .context("sampling the AntMaze task (no plan)")?;
+            let walls = (0..maze.rows())
+                .map(|r| (0..maze.cols()).map(|c| !maze.is_free((r, c))).collect())
+                .collect();
+            let raster =
+                MazeRaster::new(MazeGrid::new(walls)?, MazeLayout::default(), RASTER_SIZE)?;
+            sheet.push(raster.map());
+            sheet.push(raster.targets(&plan.objects, palette));
+            256
+        }
+    };
+    write_png(&sheet.compose(tile), &args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    tracing::info!(out = %args.out.display(), "contact sheet written");
+    Ok(())
+}

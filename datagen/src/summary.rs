@@ -1,0 +1,74 @@
+//! [`Summary`]: the `summary.json` of a generated dataset, for every domain.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+/// Per-family counts.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FamilyCounts {
+    /// Records of the family.
+    pub records: u64,
+    /// Records with a verified demonstration.
+    pub solved: u64,
+}
+
+/// One record's result, as the summary counts it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordTally {
+    /// Family code.
+    pub family: u8,
+    /// Verified demonstrations kept.
+    pub demos: u64,
+    /// Why the record has none (`None` when solved).
+    pub failure: Option<String>,
+}
+
+/// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"records",
+/// "solved"}, ...}, "failures": {reason: count}, "seconds_per_record"}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Records generated.
+    pub records: u64,
+    /// Records with at least one verified demonstration.
+    pub solved: u64,
+    /// Verified demonstrations in total.
+    pub demos: u64,
+    /// Per family code ("0".."3"); every family is listed.
+    pub per_family: BTreeMap<String, FamilyCounts>,
+    /// Failure reasons of unsolved records.
+    pub failures: BTreeMap<String, u64>,
+    /// Wall-clock seconds per record (the only non-deterministic field).
+    pub seconds_per_record: f64,
+}
+
+impl Summary {
+    /// Counts `tallies` of a run that took `seconds` of wall-clock time.
+    pub fn new(tallies: impl IntoIterator<Item = RecordTally>, families: u8, seconds: f64) -> Summary {
+        let mut per_family: BTreeMap<String, FamilyCounts> =
+            (0..families).map(|f| (f.to_string(), FamilyCounts::default())).collect();
+        let (mut records, mut solved, mut demos) = (0, 0, 0);
+        let mut failures = BTreeMap::new();
+        for t in tallies {
+            records += 1;
+            demos += t.demos;
+            let e = per_family.entry(t.family.to_string()).or_default();
+            e.records += 1;
+            if t.demos > 0 {
+                e.solved += 1;
+                solved += 1;
+            }
+            if let Some(reason) = t.failure {
+                *failures.entry(reason).or_insert(0) += 1;
+            }
+        }
+        Summary {
+            records,
+            solved,
+            demos,
+            per_family,
+            failures,
+            seconds_per_record: if records > 0 { seconds / records as f64 } else { 0.0 },
+        }
+    }
+}

@@ -1,0 +1,116 @@
+//! Panda expert solver: written demonstrations re-verify from their stored
+//! numbers with an independent check, impossible tasks are reported, and the
+//! output does not depend on the thread count.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use vtla::robot::{PANDA_Q0, Robot, panda_base};
+use vtla::scene::{ObjectRole, SceneObject, Shape};
+use vtla::stl::predicate::{PandaGoal, panda_obstacle};
+use vtla::stl::{Formula, Monitor};
+use vtla_datagen::panda::{
+    self, DT, Family, PandaConfig, PandaRecord, PandaScene, PandaSolver, PandaTask, STEPS,
+};
+use vtla_datagen::seed::record_rng;
+
+fn run(jobs: usize, records: u64) -> Vec<PandaRecord> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().unwrap();
+    let (outcomes, summary) =
+        pool.install(|| panda::generate(&PandaConfig::default(), 5, records, &|_| {}).unwrap());
+    assert_eq!(summary.records, records);
+    outcomes.into_iter().filter_map(|o| o.record).collect()
+}
+
+/// Exact robustness recomputed from the stored joint values: FK of the
+/// embedded Panda, the reference predicates, the exact monitor.
+fn independent_robustness(r: &PandaRecord, q: &[[f64; 7]]) -> f64 {
+    let robot = Robot::panda().unwrap();
+    let chain = robot.panda_arm_chain().unwrap();
+    let (i7, i8) =
+        (chain.link_index("panda_link7").unwrap(), chain.link_index("panda_link8").unwrap());
+    let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for qt in q {
+        let frames = chain.fk(qt).unwrap();
+        let flange = (panda_base() * frames[i8]).translation.vector;
+        let link7 = (panda_base() * frames[i7]).translation.vector;
+        for o in &r.objects {
+            let c = Vector3::from(o.centre);
+            let (name, h) = match o.role {
+                ObjectRole::Obstacle => (format!("obs_O{}", o.id), panda_obstacle(&flange, &c, o.size).0),
+                _ => (
+                    format!("goal_O{}", o.id),
+                    PandaGoal { centre: c, half_size: o.size }.value(&flange, &link7),
+                ),
+            };
+            cols.entry(name).or_default().push(h);
+        }
+    }
+    let f: Formula = r.formula.parse().unwrap();
+    assert_eq!(f, r.formula_json);
+    let m = Monitor::<f64>::new(&f);
+    m.robustness(&m.trace_from_columns(&cols).unwrap())
+}
+
+#[test]
+fn written_demonstrations_reverify_and_threads_do_not_matter() {
+    let one = run(1, 8);
+    let two = run(2, 8);
+    assert_eq!(
+        serde_json::to_string(&one).unwrap(),
+        serde_json::to_string(&two).unwrap(),
+        "--jobs 1 and --jobs 2 differ"
+    );
+    assert!(one.len() >= 4, "only {} of 8 records solved", one.len());
+    let solver = PandaSolver::new().unwrap();
+    for r in &one {
+        assert!(!r.demos.is_empty() && r.demos.len() <= 2);
+        for d in &r.demos {
+            assert_eq!(d.q.len(), STEPS + 1);
+            assert_eq!(d.u.len(), STEPS);
+            assert_eq!(d.q[0], PANDA_Q0);
+            for t in 0..STEPS {
+                for k in 0..7 {
+                    assert!(d.u[t][k].abs() <= 1.0);
+                    assert!((d.q[t + 1][k] - (d.q[t][k] + d.u[t][k] * DT)).abs() < 1e-12);
+                }
+            }
+            let rho = independent_robustness(r, &d.q);
+            assert!(rho > 0.0, "record {} demo robustness {rho}", r.index);
+            assert!((rho - d.robustness).abs() < 1e-9);
+            assert!(d.clearance > 0.0);
+            // And the solver's own full check (limits, swept collisions) agrees.
+            let task = PandaTask {
+                family: r.family,
+                formula: r.formula_json.clone(),
+                scene: PandaScene { objects: r.objects.clone() },
+            };
+            solver.verify(&task, &d.u).unwrap();
+        }
+    }
+}
+
+#[test]
+fn impossible_task_has_no_demonstration() {
+    // Reach a cube 0.5 m away within one step (0.05 s at <= 1 rad/s): impossible.
+    let cube = SceneObject {
+        id: 3,
+        role: ObjectRole::Target,
+        shape: Shape::Cube,
+        centre: [0.45, 0.45, 0.66],
+        size: 0.04,
+    };
+    let task = PandaTask {
+        family: Family::ReachStay,
+        formula: "F[0,1] goal_O3".parse().unwrap(),
+        scene: PandaScene { objects: vec![cube] },
+    };
+    let solver = PandaSolver::new().unwrap();
+    let mut cfg = vtla_datagen::panda::SolverConfig::default();
+    cfg.iterations = 20;
+    cfg.restarts = 0;
+    let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
+    assert!(report.demos.is_empty());
+    assert!(report.rejections.contains_key("robustness"));
+}
