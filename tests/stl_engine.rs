@@ -118,6 +118,9 @@ proptest! {
         let m64 = Monitor::<f64>::new(&f);
         let tr = m64.trace_from_columns(&sig).unwrap();
         prop_assert_eq!(m64.robustness_trace(&tr), expect.clone(), "{}", f);
+        // The t = 0 path evaluates only the steps it needs; same value.
+        prop_assert_eq!(m64.robustness(&tr), expect[0], "{}", f);
+        prop_assert_eq!(m64.robustness_batch(std::slice::from_ref(&tr)), vec![expect[0]]);
         let sig32: BTreeMap<String, Vec<f32>> =
             sig.iter().map(|(k, v)| (k.clone(), v.iter().map(|&x| x as f32).collect())).collect();
         let m32 = Monitor::<f32>::new(&f);

@@ -1,6 +1,6 @@
 //! [`Monitor`]: exact quantitative robustness of a formula over traces.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::marker::PhantomData;
 
 use rayon::prelude::*;
@@ -15,8 +15,9 @@ use super::trace::Trace;
 #[derive(Debug, Default)]
 pub struct Workspace<T> {
     bufs: Vec<Vec<T>>,
-    deque: VecDeque<usize>,
+    deque: Vec<usize>,
     tmp: [Vec<T>; 3],
+    ranges: Vec<Option<(usize, usize)>>,
 }
 
 /// Exact (hard) robustness of one formula, the paper's semantics.
@@ -77,7 +78,7 @@ impl<T: Real> Monitor<T> {
     /// # Panics
     /// If `trace` has fewer signals than [`Monitor::predicates`].
     pub fn robustness(&self, trace: &Trace<T>) -> T {
-        self.evaluate(&mut Workspace::default(), trace)[0]
+        self.evaluate_range(&mut Workspace::default(), trace, 0)[0]
     }
 
     /// Robustness at every step `0..T`.
@@ -89,7 +90,7 @@ impl<T: Real> Monitor<T> {
     pub fn robustness_batch(&self, traces: &[Trace<T>]) -> Vec<T> {
         traces
             .par_iter()
-            .map_init(Workspace::default, |ws, trace| self.evaluate(ws, trace)[0])
+            .map_init(Workspace::default, |ws, trace| self.evaluate_range(ws, trace, 0)[0])
             .collect()
     }
 
@@ -97,9 +98,7 @@ impl<T: Real> Monitor<T> {
     pub fn robustness_trace_batch(&self, traces: &[Trace<T>]) -> Vec<Vec<T>> {
         traces
             .par_iter()
-            .map_init(Workspace::default, |ws, trace| {
-                self.evaluate(ws, trace).to_vec()
-            })
+            .map_init(Workspace::default, |ws, trace| self.evaluate(ws, trace).to_vec())
             .collect()
     }
 
@@ -107,7 +106,21 @@ impl<T: Real> Monitor<T> {
     /// root's robustness signal (valid until `ws` is used again).
     pub fn evaluate<'w>(&self, ws: &'w mut Workspace<T>, trace: &Trace<T>) -> &'w [T] {
         let n = trace.len();
+        self.evaluate_range(ws, trace, n - 1)
+    }
+
+    /// Evaluates the root at steps `0..=root_hi` (clipped to the trace), each
+    /// node only at the steps those depend on; returns the root's signal,
+    /// valid at `0..=root_hi`.
+    pub fn evaluate_range<'w>(
+        &self,
+        ws: &'w mut Workspace<T>,
+        trace: &Trace<T>,
+        root_hi: usize,
+    ) -> &'w [T] {
+        let n = trace.len();
         let nodes = &self.program.nodes;
+        self.program.needed_ranges(n, root_hi, &mut ws.ranges);
         ws.bufs.resize_with(nodes.len(), Vec::new);
         for tmp in &mut ws.tmp {
             tmp.resize(n, T::zero());
@@ -116,34 +129,38 @@ impl<T: Real> Monitor<T> {
             let (done, rest) = ws.bufs.split_at_mut(i);
             let out = &mut rest[0];
             out.resize(n, T::zero());
+            let Some((lo, hi)) = ws.ranges[i] else { continue };
+            let range = lo..=hi;
             match node {
-                Node::Const(v) => out.fill(if *v { T::infinity() } else { T::neg_infinity() }),
-                Node::Pred(p) => out.copy_from_slice(trace.column(*p)),
+                Node::Const(v) => {
+                    out[range].fill(if *v { T::infinity() } else { T::neg_infinity() })
+                }
+                Node::Pred(p) => out[range.clone()].copy_from_slice(&trace.column(*p)[range]),
                 Node::Not(c) => {
-                    for (o, &x) in out.iter_mut().zip(&done[*c]) {
+                    for (o, &x) in out[range.clone()].iter_mut().zip(&done[*c][range]) {
                         *o = -x;
                     }
                 }
                 Node::And(args) | Node::Or(args) => {
                     let is_and = matches!(node, Node::And(_));
-                    out.copy_from_slice(&done[args[0]]);
+                    out[range.clone()].copy_from_slice(&done[args[0]][range.clone()]);
                     for &c in &args[1..] {
-                        for (o, &x) in out.iter_mut().zip(&done[c]) {
+                        for (o, &x) in out[range.clone()].iter_mut().zip(&done[c][range.clone()]) {
                             *o = if is_and { min(*o, x) } else { max(*o, x) };
                         }
                     }
                 }
                 Node::Eventually { a, b, arg } => {
-                    window_extreme(&done[*arg], *a, *b, out, &mut ws.deque, true)
+                    window_extreme(&done[*arg], *a, *b, (lo, hi), out, &mut ws.deque, true)
                 }
                 Node::Always { a, b, arg } => {
-                    window_extreme(&done[*arg], *a, *b, out, &mut ws.deque, false)
+                    window_extreme(&done[*arg], *a, *b, (lo, hi), out, &mut ws.deque, false)
                 }
                 Node::Until { a, b, left, right } => until(
                     &done[*left],
                     &done[*right],
-                    *a,
-                    *b,
+                    (*a, *b),
+                    (lo, hi),
                     out,
                     &mut ws.deque,
                     &mut ws.tmp,
@@ -164,79 +181,92 @@ fn max<T: Real>(x: T, y: T) -> T {
     if y > x { y } else { x }
 }
 
-/// `out[t] = max` (or `min`) of `x` over `[t+a, min(t+b, n-1)]`; empty windows
-/// give `-inf` (max) or `+inf` (min). Monotone deque, O(n).
+/// `out[t] = max` (or `min`) of `x` over `[t+a, min(t+b, n-1)]` for `t` in
+/// `lo..=hi`; empty windows give `-inf` (max) or `+inf` (min). Reads `x` only
+/// on `[lo+a, min(hi+b, n-1)]`. Monotone deque, O(hi - lo + b - a).
 fn window_extreme<T: Real>(
     x: &[T],
     a: usize,
     b: usize,
+    (lo, hi): (usize, usize),
     out: &mut [T],
-    deque: &mut VecDeque<usize>,
+    deque: &mut Vec<usize>,
     take_max: bool,
 ) {
     let n = x.len();
-    let empty = if take_max {
-        T::neg_infinity()
-    } else {
-        T::infinity()
-    };
-    deque.clear();
-    // Walk t downwards: the window slides left by one each step, so exactly one
-    // index (t + a) enters at the low end and indices above t + b leave.
-    for t in (0..n).rev() {
-        let lo = t.saturating_add(a);
-        if lo >= n {
-            out[t] = empty;
+    let empty = if take_max { T::neg_infinity() } else { T::infinity() };
+    // A monotone queue of indices in a plain buffer: every index is pushed
+    // once, so `n` slots without wrap-around suffice; live entries are
+    // `queue[front..back]`, highest index first.
+    if deque.len() < n {
+        deque.resize(n, 0);
+    }
+    let queue = deque.as_mut_slice();
+    let (mut front, mut back) = (0usize, 0usize);
+    // Walk t downwards from the first t whose window start (t + a) is the
+    // highest index any window of the range reads: each step one index
+    // (t + a) enters at the low end and indices above t + b leave.
+    let last = hi.saturating_add(b).min(n - 1);
+    let top = last.saturating_sub(a).max(hi);
+    for t in (lo..=top).rev() {
+        let start = t.saturating_add(a);
+        if start < n && start <= last {
+            let xs = x[start];
+            while back > front {
+                let j = queue[back - 1];
+                let dominated = if take_max { xs >= x[j] } else { xs <= x[j] };
+                if !dominated {
+                    break;
+                }
+                back -= 1;
+            }
+            queue[back] = start;
+            back += 1;
+        }
+        if t > hi {
             continue;
         }
-        let hi = t.saturating_add(b).min(n - 1);
-        let xl = x[lo];
-        while let Some(&j) = deque.back() {
-            let dominated = if take_max { xl >= x[j] } else { xl <= x[j] };
-            if !dominated {
-                break;
-            }
-            deque.pop_back();
+        let end = t.saturating_add(b).min(n - 1);
+        while back > front && queue[front] > end {
+            front += 1;
         }
-        deque.push_back(lo);
-        while let Some(&j) = deque.front() {
-            if j <= hi {
-                break;
-            }
-            deque.pop_front();
-        }
-        // The deque holds `lo`, so it is not empty.
-        out[t] = deque.front().map_or(empty, |&j| x[j]);
+        out[t] = if start >= n || back == front { empty } else { x[queue[front]] };
     }
 }
 
-/// Inclusive bounded Until in O(n):
+/// Inclusive bounded Until for `t` in `lo..=hi`, in O(hi - lo + b):
 /// `U[a,b](phi,psi)(t) = min(G[0,a] phi (t), U(phi,psi)(t+a), F[0,b-a] psi (t+a))`
-/// where `U` without bounds runs to the end of the trace
-/// (`U(t) = min(phi(t), max(psi(t), U(t+1)))`). Empty windows give `-inf`.
+/// where `U` without bounds runs to the end of what is read, `min(hi+b, n-1)`
+/// (`U(s) = min(phi(s), max(psi(s), U(s+1)))`; stopping anywhere at or after
+/// `s + b - a` gives the same minimum with `F[0,b-a]`). Empty windows give `-inf`.
 fn until<T: Real>(
     phi: &[T],
     psi: &[T],
-    a: usize,
-    b: usize,
+    (a, b): (usize, usize),
+    (lo, hi): (usize, usize),
     out: &mut [T],
-    deque: &mut VecDeque<usize>,
+    deque: &mut Vec<usize>,
     tmp: &mut [Vec<T>; 3],
 ) {
     let n = phi.len();
     let [unbounded, g, f] = tmp;
-    unbounded[n - 1] = min(phi[n - 1], psi[n - 1]);
-    for s in (0..n - 1).rev() {
-        unbounded[s] = min(phi[s], max(psi[s], unbounded[s + 1]));
-    }
-    window_extreme(phi, 0, a, g, deque, false);
-    window_extreme(psi, 0, b - a, f, deque, true);
-    for t in 0..n {
-        let s = t.saturating_add(a);
-        out[t] = if s >= n {
-            T::neg_infinity()
+    let last = hi.saturating_add(b).min(n - 1);
+    let first = lo.saturating_add(a);
+    if first <= last {
+        unbounded[last] = min(phi[last], psi[last]);
+        for s in (first..last).rev() {
+            unbounded[s] = min(phi[s], max(psi[s], unbounded[s + 1]));
+        }
+        if a > 0 {
+            window_extreme(phi, 0, a, (lo, hi), g, deque, false);
         } else {
-            min(g[t], min(unbounded[s], f[s]))
-        };
+            // G[0,0] phi is phi itself.
+            g[lo..=hi].copy_from_slice(&phi[lo..=hi]);
+        }
+        window_extreme(psi, 0, b - a, (first, hi.saturating_add(a).min(n - 1)), f, deque, true);
+    }
+    for t in lo..=hi {
+        let s = t.saturating_add(a);
+        out[t] = if s >= n { T::neg_infinity() } else { min(g[t], min(unbounded[s], f[s])) };
     }
 }

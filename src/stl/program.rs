@@ -51,6 +51,38 @@ impl Program {
         self.nodes.len() - 1
     }
 
+    /// The steps of each node that the root's values at `0..=root_hi` depend
+    /// on, for a trace of `n` samples (`None`: none). Windows are clipped at the
+    /// trace end; each node has one parent, so one range per node suffices.
+    pub(crate) fn needed_ranges(&self, n: usize, root_hi: usize, out: &mut Vec<Option<(usize, usize)>>) {
+        out.clear();
+        out.resize(self.nodes.len(), None);
+        out[self.root()] = Some((0, root_hi.min(n - 1)));
+        for i in (0..self.nodes.len()).rev() {
+            let Some((lo, hi)) = out[i] else { continue };
+            let shifted = |a: usize, b: usize| {
+                let l = lo.saturating_add(a);
+                (l < n).then(|| (l, hi.saturating_add(b).min(n - 1)))
+            };
+            match &self.nodes[i] {
+                Node::Const(_) | Node::Pred(_) => {}
+                Node::Not(c) => out[*c] = Some((lo, hi)),
+                Node::And(args) | Node::Or(args) => {
+                    for &c in args {
+                        out[c] = Some((lo, hi));
+                    }
+                }
+                Node::Eventually { a, b, arg } | Node::Always { a, b, arg } => {
+                    out[*arg] = shifted(*a, *b)
+                }
+                Node::Until { a, b, left, right } => {
+                    out[*left] = shifted(0, *b);
+                    out[*right] = shifted(*a, *b);
+                }
+            }
+        }
+    }
+
     fn push(&mut self, f: &Formula) -> usize {
         let node = match f {
             Formula::True => Node::Const(true),

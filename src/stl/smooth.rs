@@ -206,36 +206,7 @@ impl<T: Real> SmoothMonitor<T> {
         let n = trace.len();
         let nodes = &self.program.nodes;
         let tau = self.tau;
-        // Top-down: which steps of each node are needed.
-        ws.ranges.clear();
-        ws.ranges.resize(nodes.len(), None);
-        let root = self.program.root();
-        ws.ranges[root] = Some((0, root_hi.min(n - 1)));
-        for i in (0..nodes.len()).rev() {
-            let Some((lo, hi)) = ws.ranges[i] else {
-                continue;
-            };
-            let shifted = |a: usize, b: usize| {
-                let l = lo + a;
-                (l < n).then(|| (l, (hi + b).min(n - 1)))
-            };
-            match &nodes[i] {
-                Node::Const(_) | Node::Pred(_) => {}
-                Node::Not(c) => ws.ranges[*c] = Some((lo, hi)),
-                Node::And(args) | Node::Or(args) => {
-                    for &c in args {
-                        ws.ranges[c] = Some((lo, hi));
-                    }
-                }
-                Node::Eventually { a, b, arg } | Node::Always { a, b, arg } => {
-                    ws.ranges[*arg] = shifted(*a, *b)
-                }
-                Node::Until { a, b, left, right } => {
-                    ws.ranges[*left] = shifted(0, *b);
-                    ws.ranges[*right] = shifted(*a, *b);
-                }
-            }
-        }
+        self.program.needed_ranges(n, root_hi, &mut ws.ranges);
         ws.values.resize_with(nodes.len(), Vec::new);
         for (i, node) in nodes.iter().enumerate() {
             let (done, rest) = ws.values.split_at_mut(i);
