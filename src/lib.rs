@@ -17,6 +17,9 @@
 //!   queries and swept trajectory checks ([`robot::CollisionModel`]), IK and a
 //!   rapier multibody ([`robot::RapierArm`]).
 //!
+//! - [`episode`]: MCAP episode files and datasets written by `datagen`
+//!   ([`episode::Dataset`], [`episode::EpisodeReader`], [`episode::Episode`]).
+//!
 //! - [`eval`]: signals files and robustness output of `vtla-eval`
 //!   ([`eval::SignalsFile`]).
 //!
@@ -28,6 +31,7 @@
 //! generated trajectories with the same engine).
 
 pub mod camera;
+pub mod episode;
 pub mod eval;
 pub mod palette;
 pub mod robot;

@@ -16,8 +16,10 @@ fn main() {
     let solver = PandaSolver::new().unwrap();
     let skeleton = Skeleton::panda_q0().unwrap();
     let cfg = SolverConfig::default();
+    let only: Option<u64> = std::env::var("RECORD").ok().and_then(|s| s.parse().ok());
     let results: Vec<(usize, bool, f64, String)> = (0..n)
         .into_par_iter()
+        .filter(|i| only.is_none_or(|o| o == *i))
         .map(|i| {
             let mut rng = record_rng(seed, i);
             let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();

@@ -10,11 +10,14 @@
 //! - [`summary`]: `summary.json` of a dataset, shared by both domains.
 //! - [`antmaze`]: the AntMaze domain: maze, rapier3d ant, CPG gait, waypoint
 //!   follower, A* planner, four task families with calibrated, verified formulas.
+//! - [`episode`]: MCAP episode writer, dataset driver (sharding, resume,
+//!   index); read back with [`vtla::episode`].
 //! - [`seed`]: per-record RNGs, the determinism contract ([`seed::record_rng`]).
 //! - [`render`]: headless wgpu renderer (Panda camera views), AntMaze semantic
 //!   rasters and contact sheets; cameras and palettes come from `vtla`.
 
 pub mod antmaze;
+pub mod episode;
 pub mod panda;
 pub mod render;
 pub mod seed;

@@ -4,26 +4,27 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-mod antmaze_cmd;
-mod panda_cmd;
+mod generate_cmd;
 mod render_cmd;
 mod robot_cmd;
 
-/// Generate vtla datasets (robot summaries for now; scenes and episodes follow).
+/// Generate vtla datasets: MCAP episodes, dataset index and summary.
 #[derive(Debug, Parser)]
 #[command(name = "datagen", version, about, args_conflicts_with_subcommands = true)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Without a subcommand: generate a dataset (`--domain antmaze --records N --out DIR`).
+    /// Without a subcommand: generate a dataset (`--domain panda --records N --out DIR`).
     #[command(flatten)]
-    generate: antmaze_cmd::GenerateArgs,
+    generate: generate_cmd::GenerateArgs,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Render one record's views into a contact sheet PNG.
     Render(render_cmd::RenderArgs),
+    /// Merge the per-file indexes of a (sharded) dataset into index.json and summary.json.
+    Index(generate_cmd::IndexArgs),
     /// Load a URDF and print its summary, or forward kinematics as JSON.
     Robot(robot_cmd::RobotArgs),
 }
@@ -38,8 +39,9 @@ fn run(args: Args) -> anyhow::Result<()> {
         .init();
     match args.command {
         Some(Command::Render(a)) => render_cmd::run(a),
+        Some(Command::Index(a)) => generate_cmd::run_index(a),
         Some(Command::Robot(a)) => robot_cmd::run(a),
-        None => antmaze_cmd::run(args.generate),
+        None => generate_cmd::run(args.generate),
     }
 }
 

@@ -89,11 +89,11 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         SolverConfig {
-            candidates: 8,
-            plans_per_candidate: 4,
+            candidates: 16,
+            plans_per_candidate: 1,
             iterations: 300,
             check_every: 10,
-            restarts: 2,
+            restarts: 10,
             keep: 2,
             learning_rate: 0.03,
             tau: 500.0,
@@ -177,6 +177,15 @@ pub struct PandaSolver {
     /// Links whose origin must stay above 0.65 m (links 2..8).
     low_links: Vec<usize>,
     q0: [f64; DOF],
+}
+
+/// How far above a target the optional via point of a hop is (m).
+const VIA_LIFT: f64 = 0.15;
+
+/// IK solutions per scene object: at the reach-ball centre and above it.
+struct Waypoints {
+    at: Vec<Option<[f64; DOF]>>,
+    above: Vec<Option<[f64; DOF]>>,
 }
 
 /// One planned visit of a target.
@@ -290,11 +299,15 @@ impl PandaSolver {
         let rho = self.exact_robustness(task, &q);
         if rho.is_nan() || rho <= 0.0 {
             if std::env::var_os("VTLA_DEBUG_SOLVER").is_some() {
-                if let Formula::And { args } = &task.formula {
-                    for a in args {
-                        let sub = PandaTask { formula: a.clone(), ..task.clone() };
-                        eprintln!("    {:+.4}  {}", self.exact_robustness(&sub, &q), a);
+                fn parts(f: &Formula) -> Vec<&Formula> {
+                    match f {
+                        Formula::And { args } => args.iter().flat_map(parts).collect(),
+                        other => vec![other],
                     }
+                }
+                for a in parts(&task.formula) {
+                    let sub = PandaTask { formula: a.clone(), ..task.clone() };
+                    eprintln!("    {:+.4}  {}", self.exact_robustness(&sub, &q), a);
                 }
             }
             return Err(Rejection::Robustness(rho));
@@ -378,10 +391,10 @@ impl PandaSolver {
     fn warm_start<R: Rng + ?Sized>(
         &self,
         task: &PandaTask,
-        waypoints: &[Option<[f64; DOF]>],
+        waypoints: &Waypoints,
         rng: &mut R,
     ) -> Vec<f64> {
-        const SPEED: f64 = 0.9;
+        const SPEED: f64 = 0.97;
         let targets: BTreeMap<String, usize> = task
             .scene
             .objects
@@ -416,11 +429,22 @@ impl PandaSolver {
         let mut arrival = vec![0usize; visits.len()];
         let mut schedule = Vec::new();
         let (mut t_cur, mut q_cur) = (0usize, self.q0);
+        let travel = |a: &[f64; DOF], b: &[f64; DOF]| {
+            let far = (0..DOF).map(|k| (b[k] - a[k]).abs()).fold(0.0, f64::max);
+            (far / (SPEED * DT)).ceil() as usize
+        };
         for &i in &order {
             let v = visits[i];
-            let Some(qk) = waypoints[v.target] else { continue };
-            let far = (0..DOF).map(|k| (qk[k] - q_cur[k]).abs()).fold(0.0, f64::max);
-            let ready = t_cur + (far / (SPEED * DT)).ceil() as usize;
+            let Some(qk) = waypoints.at[v.target] else { continue };
+            // Half of the hops come down onto the target from above it, which
+            // clears obstacles on the table between two targets.
+            let via = waypoints.above[v.target].filter(|_| rng.random_bool(0.5));
+            let mut ready = t_cur + travel(&q_cur, &qk);
+            if let Some(qv) = via {
+                let at_via = (t_cur + travel(&q_cur, &qv)).min(STEPS);
+                schedule.push((qv, at_via, at_via));
+                ready = at_via + travel(&qv, &qk);
+            }
             let base = v.anchor.map_or(0, |a| arrival[a]);
             let arrive = ready.max(base + v.offset).min(STEPS);
             arrival[i] = arrive;
@@ -448,7 +472,13 @@ impl PandaSolver {
 
     /// Gripper-down IK solution of the flange at each target's reach-ball
     /// centre (`None` for obstacles and unreachable targets).
-    fn waypoints(&self, task: &PandaTask) -> Vec<Option<[f64; DOF]>> {
+    fn waypoints(&self, task: &PandaTask) -> Waypoints {
+        Waypoints { at: self.ik_waypoints(task, 0.0), above: self.ik_waypoints(task, VIA_LIFT) }
+    }
+
+    /// Gripper-down IK of the flange `lift` metres above each target's
+    /// reach-ball centre (`None` for obstacles and unreachable points).
+    fn ik_waypoints(&self, task: &PandaTask, lift: f64) -> Vec<Option<[f64; DOF]>> {
         let ik = IkSolver::new(&self.chain, IkOptions::default());
         let inv = self.base.inverse();
         task.scene
@@ -458,7 +488,8 @@ impl PandaSolver {
                 if o.role == ObjectRole::Obstacle {
                     return None;
                 }
-                let world = Point3::new(o.centre[0], o.centre[1], o.centre[2] + PandaGoal::HEIGHT_OFFSET);
+                let world =
+                    Point3::new(o.centre[0], o.centre[1], o.centre[2] + PandaGoal::HEIGHT_OFFSET + lift);
                 let target = IkTarget {
                     link: self.link8,
                     tool_point: Point3::origin(),
@@ -466,7 +497,12 @@ impl PandaSolver {
                     orientation: OrientationGoal::gripper_down(),
                 };
                 let sol = ik.solve(&target, &self.q0).ok()?;
-                (sol.position_error < 0.5 * o.size).then(|| std::array::from_fn(|k| sol.q[k]))
+                // Joint 7 turns the hand about the flange axis, which moves
+                // neither the flange nor the link7 -> link8 direction: the goal
+                // does not depend on it, so the warm start leaves it at q0's.
+                (sol.position_error < 0.5 * o.size).then(|| {
+                    std::array::from_fn(|k| if k == DOF - 1 { self.q0[k] } else { sol.q[k] })
+                })
             })
             .collect()
     }
@@ -476,13 +512,12 @@ impl PandaSolver {
     fn loss_and_grad(
         &self,
         raw: &[f64],
-        signals: &[Signal],
-        smooth: &SmoothMonitor<f64>,
-        obstacles: &[(Obstacle, Option<(Vector3<f64>, f64)>)],
+        problem: &Problem,
         cfg: &SolverConfig,
         ws: &mut Scratch,
         grad_raw: &mut [f64],
     ) -> (f64, f64) {
+        let Problem { conjuncts, signals, obstacles } = problem;
         let n = STEPS + 1;
         let u: Vec<f64> = raw.iter().map(|r| r.tanh()).collect();
         // States.
@@ -599,18 +634,26 @@ impl PandaSolver {
                 }
             }
         }
-        // Smooth robustness.
-        let trace = Trace::new(n, values).unwrap_or_else(|_| Trace::zeros(np, n));
-        let mut grad = Trace::zeros(np, n);
-        let rho = smooth.gradient(&mut ws.smooth, &trace, &mut grad);
-        if rho < cfg.margin {
-            loss += cfg.margin - rho;
-            for p in 0..np {
-                for t in 1..n {
-                    let g = grad.column(p)[t];
-                    if g != 0.0 {
-                        for k in 0..DOF {
-                            dq[t][k] -= g * ws.dh[p * n + t][k];
+        // Smooth robustness hinge(s).
+        let mut rho = f64::INFINITY;
+        for (monitor, cols) in conjuncts {
+            let mut vals = Vec::with_capacity(cols.len() * n);
+            for &p in cols {
+                vals.extend_from_slice(&values[p * n..(p + 1) * n]);
+            }
+            let trace = Trace::new(n, vals).unwrap_or_else(|_| Trace::zeros(cols.len(), n));
+            let mut grad = Trace::zeros(cols.len(), n);
+            let r = monitor.gradient(&mut ws.smooth, &trace, &mut grad);
+            rho = rho.min(r);
+            if r < cfg.margin {
+                loss += cfg.margin - r;
+                for (local, &p) in cols.iter().enumerate() {
+                    for t in 1..n {
+                        let g = grad.column(local)[t];
+                        if g != 0.0 {
+                            for k in 0..DOF {
+                                dq[t][k] -= g * ws.dh[p * n + t][k];
+                            }
                         }
                     }
                 }
@@ -639,12 +682,15 @@ impl PandaSolver {
         (loss, rho)
     }
 
-    /// Optimises and verifies candidates for `task`.
-    pub fn solve<R: Rng + ?Sized>(&self, task: &PandaTask, cfg: &SolverConfig, rng: &mut R) -> SolveReport {
+    /// The optimisation problem of `task`: the expanded smooth formula, its
+    /// predicate signals and the obstacles (spheres, then the table).
+    fn problem(&self, task: &PandaTask, cfg: &SolverConfig) -> Problem {
         // The solver's formula: every goal split into its reach and down terms.
-        let formula = task.formula.clone();
-        let expanded = expand_goals(&formula);
-        let smooth = SmoothMonitor::new(&expanded, cfg.tau);
+        let expanded = expand_goals(&task.formula);
+        let names = expanded.predicates();
+        // One hinge on the whole formula (a hinge per top-level conjunct was
+        // tried and solved fewer records: the conjuncts then fight each other).
+        let conjuncts = vec![(SmoothMonitor::new(&expanded, cfg.tau), (0..names.len()).collect())];
         let mut by_name: BTreeMap<String, Signal> = BTreeMap::new();
         for o in &task.scene.objects {
             let c = Vector3::from(o.centre);
@@ -659,19 +705,24 @@ impl PandaSolver {
                 }
             }
         }
-        let signals: Vec<Signal> =
-            smooth.predicates().iter().filter_map(|p| by_name.get(p).copied()).collect();
+        let signals: Vec<Signal> = names.iter().filter_map(|p| by_name.get(p).copied()).collect();
         let obstacles: Vec<(Obstacle, Option<(Vector3<f64>, f64)>)> = task
             .scene
             .obstacles()
             .map(|o| (Obstacle::sphere(Point3::from(o.centre), o.size), Some((Vector3::from(o.centre), o.size))))
             .chain(std::iter::once((Obstacle::panda_table(), None)))
             .collect();
+        Problem { conjuncts, signals, obstacles }
+    }
+
+    /// Optimises and verifies candidates for `task`.
+    pub fn solve<R: Rng + ?Sized>(&self, task: &PandaTask, cfg: &SolverConfig, rng: &mut R) -> SolveReport {
+        let problem = self.problem(task, cfg);
         let waypoints = self.waypoints(task);
         let mut report = SolveReport::default();
         let mut ws = Scratch::default();
         let mut grad = vec![0.0; STEPS * DOF];
-        let (b1, b2, eps) = (0.9, 0.999, 1e-8);
+        let (b1, b2, eps) = (0.9, 0.999, 1e-2);
         for _round in 0..=cfg.restarts {
             report.rounds += 1;
             report.rejections.clear();
@@ -729,7 +780,7 @@ impl PandaSolver {
                 report.iterations += 1;
                 let step = (it + 1) as i32;
                 for c in cands.iter_mut().filter(|c| !c.frozen) {
-                    let (_, rho) = self.loss_and_grad(&c.raw, &signals, &smooth, &obstacles, cfg, &mut ws, &mut grad);
+                    let (_, rho) = self.loss_and_grad(&c.raw, &problem, cfg, &mut ws, &mut grad);
                     c.smooth_rho = rho;
                     for i in 0..c.raw.len() {
                         c.m[i] = b1 * c.m[i] + (1.0 - b1) * grad[i];
@@ -749,6 +800,15 @@ impl PandaSolver {
         }
         report
     }
+}
+
+/// What [`PandaSolver::loss_and_grad`] optimises for one task.
+struct Problem {
+    /// One smooth monitor per top-level conjunct, with the indices of its
+    /// predicates among `signals`.
+    conjuncts: Vec<(SmoothMonitor<f64>, Vec<usize>)>,
+    signals: Vec<Signal>,
+    obstacles: Vec<(Obstacle, Option<(Vector3<f64>, f64)>)>,
 }
 
 /// Scratch buffers reused across loss evaluations.
@@ -801,5 +861,56 @@ fn expand_goals(f: &Formula) -> Formula {
             left: Box::new(expand_goals(left)),
             right: Box::new(expand_goals(right)),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::Rng;
+
+    use super::*;
+    use crate::panda::{SceneConfig, Skeleton};
+    use crate::seed::record_rng;
+
+    /// The analytic gradient of the whole objective (chain Jacobians, smooth
+    /// robustness, collision distances, integrator, tanh) against central
+    /// finite differences of the objective itself.
+    #[test]
+    fn objective_gradient_matches_finite_differences() {
+        let solver = PandaSolver::new().unwrap();
+        let skeleton = Skeleton::panda_q0().unwrap();
+        let mut cfg = SolverConfig::default();
+        // A soft temperature keeps the objective smooth at the FD scale.
+        cfg.tau = 20.0;
+        for record in 0..6 {
+            let mut rng = record_rng(3, record);
+            let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
+            let problem = solver.problem(&task, &cfg);
+            let waypoints = solver.waypoints(&task);
+            let mut raw = solver.warm_start(&task, &waypoints, &mut rng);
+            for r in raw.iter_mut() {
+                *r += rng.random_range(-0.3..0.3);
+            }
+            let mut ws = Scratch::default();
+            let mut grad = vec![0.0; raw.len()];
+            solver.loss_and_grad(&raw, &problem, &cfg, &mut ws, &mut grad);
+            let mut scratch = vec![0.0; raw.len()];
+            let h = 1e-6;
+            for _ in 0..40 {
+                let i = rng.random_range(0..raw.len());
+                let mut plus = raw.clone();
+                plus[i] += h;
+                let mut minus = raw.clone();
+                minus[i] -= h;
+                let lp = solver.loss_and_grad(&plus, &problem, &cfg, &mut ws, &mut scratch).0;
+                let lm = solver.loss_and_grad(&minus, &problem, &cfg, &mut ws, &mut scratch).0;
+                let fd = (lp - lm) / (2.0 * h);
+                assert!(
+                    (fd - grad[i]).abs() < 1e-4 * (1.0 + fd.abs()),
+                    "record {record} coordinate {i}: fd {fd} analytic {}",
+                    grad[i]
+                );
+            }
+        }
     }
 }

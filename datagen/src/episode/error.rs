@@ -1,0 +1,91 @@
+//! [`EpisodeWriteError`]: failures of the episode writer and the dataset driver.
+
+use std::path::PathBuf;
+
+/// Errors of episode writing and dataset generation.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EpisodeWriteError {
+    /// File system error on `path`.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP library failed.
+    #[error("writing MCAP {path}: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A message could not be encoded.
+    #[error("encoding a message for {topic}: {reason}")]
+    Encode {
+        /// Topic.
+        topic: String,
+        /// The cause.
+        reason: String,
+    },
+    /// Rendering failed.
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    /// Robot model failure (FK, URDF).
+    #[error(transparent)]
+    Robot(#[from] vtla::robot::RobotError),
+    /// Task graph failure.
+    #[error(transparent)]
+    Stl(#[from] vtla::stl::StlError),
+    /// Camera model failure.
+    #[error(transparent)]
+    Camera(#[from] vtla::camera::CameraError),
+    /// The output already exists (never overwritten).
+    #[error("refusing to overwrite existing output {0}")]
+    Exists(PathBuf),
+    /// The directory holds a dataset made with another configuration.
+    #[error(
+        "{path} holds a dataset with a different configuration ({diff}); use another --out DIR or the same flags"
+    )]
+    ConfigMismatch {
+        /// `dataset.toml` of the directory.
+        path: PathBuf,
+        /// First differing line.
+        diff: String,
+    },
+    /// Bad configuration.
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    /// The dataset is incomplete (some files missing) when building the index.
+    #[error(
+        "{dir}: {missing} of {files} episode files are missing (first: {first}); run the remaining shards first"
+    )]
+    Incomplete {
+        /// Dataset directory.
+        dir: PathBuf,
+        /// Missing file count.
+        missing: usize,
+        /// Planned file count.
+        files: usize,
+        /// First missing file.
+        first: String,
+    },
+    /// Reading back an existing file failed.
+    #[error(transparent)]
+    Read(#[from] vtla::episode::EpisodeError),
+}
+
+/// Result of the episode writer.
+pub type Result<T> = std::result::Result<T, EpisodeWriteError>;
+
+/// `map_err` helper for io errors on `path`.
+pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> EpisodeWriteError + '_ {
+    move |source| EpisodeWriteError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}

@@ -1,0 +1,139 @@
+//! Dataset driver: byte-identical output for `--jobs 1` and `--jobs 2`,
+//! resume keeps complete files, a different config is refused, shards merge
+//! into the same index.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use vtla_datagen::episode::{self, DatasetConfig, EpisodeWriteError, Shard, build_index};
+
+fn cfg() -> DatasetConfig {
+    let mut c = DatasetConfig {
+        records: 5,
+        seed: 11,
+        records_per_file: 2,
+        resolution: 64,
+        ..DatasetConfig::default()
+    };
+    c.panda.solver.iterations = 100;
+    c.panda.solver.restarts = 0;
+    c
+}
+
+fn run(
+    dir: &Path,
+    c: &DatasetConfig,
+    jobs: usize,
+    shard: Shard,
+) -> episode::Result<episode::RunReport> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .unwrap();
+    pool.install(|| episode::generate(dir, c, shard, &|_| {}))
+}
+
+/// Every deterministic file of a dataset (all but timing files and summary.json).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let n = p.file_name().unwrap().to_string_lossy().into_owned();
+            !n.ends_with(".timing.json") && n != "summary.json"
+        })
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn jobs_1_and_2_give_identical_bytes_and_resume_keeps_files() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let c = cfg();
+    assert!(run(a.path(), &c, 1, Shard::default()).unwrap().complete);
+    assert!(run(b.path(), &c, 2, Shard::default()).unwrap().complete);
+    let fa = files(a.path());
+    let fb = files(b.path());
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (name, bytes) in &fa {
+        assert!(
+            bytes == &fb[name],
+            "{name} differs between --jobs 1 and --jobs 2"
+        );
+    }
+    for name in [
+        "episodes-00000.mcap",
+        "episodes-00001.mcap",
+        "episodes-00002.mcap",
+        "index.json",
+        "dataset.toml",
+    ] {
+        assert!(fa.contains_key(name), "{name} missing");
+    }
+    // No absolute path of this machine in any file.
+    let root = a.path().to_string_lossy().into_owned();
+    for (name, bytes) in &fa {
+        assert!(
+            !String::from_utf8_lossy(bytes).contains(&root),
+            "{name} contains {root}"
+        );
+    }
+    // Summary counts agree with the index.
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("summary.json")).unwrap()).unwrap();
+    let ds = vtla::episode::Dataset::open(a.path()).unwrap();
+    assert_eq!(s["records"], 5);
+    assert_eq!(s["solved"].as_u64().unwrap(), ds.len() as u64);
+
+    // Resume: the same command keeps every file.
+    let r = run(a.path(), &c, 2, Shard::default()).unwrap();
+    assert_eq!((r.files_written, r.files_resumed), (0, 3));
+    // A crash that lost one file: only that file is redone, identically.
+    std::fs::remove_file(a.path().join("episodes-00001.mcap")).unwrap();
+    std::fs::write(a.path().join(".episodes-00001.mcap.tmp"), b"half a file").unwrap();
+    let r = run(a.path(), &c, 2, Shard::default()).unwrap();
+    assert_eq!((r.files_written, r.files_resumed), (1, 2));
+    assert!(!a.path().join(".episodes-00001.mcap.tmp").exists());
+    assert_eq!(files(a.path()), fa);
+
+    // A different configuration into the same directory is a clear error.
+    let mut other = c.clone();
+    other.seed = 12;
+    match run(a.path(), &other, 1, Shard::default()) {
+        Err(EpisodeWriteError::ConfigMismatch { diff, .. }) => {
+            assert!(diff.contains("seed"), "{diff}")
+        }
+        r => panic!(
+            "expected a config mismatch, got {:?}",
+            r.map(|r| r.files_written)
+        ),
+    }
+    assert_eq!(files(a.path()), fa);
+}
+
+#[test]
+fn shards_merge_into_the_same_index() {
+    let whole = tempfile::tempdir().unwrap();
+    let parts = tempfile::tempdir().unwrap();
+    let mut c = cfg();
+    c.records = 3;
+    assert!(run(whole.path(), &c, 2, Shard::default()).unwrap().complete);
+    let first = run(parts.path(), &c, 1, "0/2".parse().unwrap()).unwrap();
+    assert!(!first.complete);
+    assert!(matches!(
+        build_index(parts.path()),
+        Err(EpisodeWriteError::Incomplete { missing: 1, .. })
+    ));
+    let second = run(parts.path(), &c, 1, "1/2".parse().unwrap()).unwrap();
+    assert!(second.complete);
+    build_index(parts.path()).unwrap();
+    assert_eq!(files(parts.path()), files(whole.path()));
+    assert!("2/2".parse::<Shard>().is_err());
+}

@@ -1,0 +1,386 @@
+//! The on-disk vocabulary of episode files, shared by the writer
+//! (`vtla_datagen::episode`) and the reader: format version, topics, schema
+//! names, time windows, the JSON message types and the array codec.
+//! `docs/episode-format.md` is the normative description; keep both in step.
+
+use std::collections::BTreeMap;
+
+use base64::Engine as _;
+use serde::{Deserialize, Serialize};
+
+use super::{EpisodeError, Result};
+use crate::camera::CameraCalibration;
+use crate::scene::SceneObject;
+use crate::stl::{ApTable, Formula};
+
+/// Version of the episode format (the `vtla.*` JSON schemas, topics and
+/// index layout). Bumped on any incompatible change.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// MCAP profile string of episode files.
+pub const PROFILE: &str = "vtla-episodes";
+
+/// Topic of the record message (`vtla.Record`, JSON), one per record at the
+/// start of its window.
+pub const TOPIC_RECORD: &str = "/vtla/record";
+/// Topic of the demonstrations (`vtla.Demonstration`, JSON), one message per
+/// demonstration at the start of the window.
+pub const TOPIC_DEMO: &str = "/vtla/demo";
+/// Topic of the per-step exact robustness of demonstration 0 (`vtla.Robustness`, JSON).
+pub const TOPIC_ROBUSTNESS: &str = "/vtla/robustness";
+/// Topic of the record's task text for Foxglove's text panels (`foxglove.Log`).
+pub const TOPIC_TASK: &str = "/vtla/task";
+/// Topic of the scene (`foxglove.SceneUpdate`): table or maze, objects, path.
+pub const TOPIC_SCENE: &str = "/scene";
+/// Topic of the robot's link geometry (`foxglove.SceneUpdate`), once per file.
+pub const TOPIC_ROBOT: &str = "/robot";
+/// Topic of the link frames (`foxglove.FrameTransforms`).
+pub const TOPIC_TF: &str = "/tf";
+/// Root frame of every scene.
+pub const WORLD_FRAME: &str = "world";
+
+/// Image topic of a view and palette: `/camera/<view>/<palette>` (Panda) or
+/// `/raster/<view>/<palette>` (AntMaze; the map raster has palette `none`).
+pub fn image_topic(domain: Domain, view: &str, palette: &str) -> String {
+    match domain {
+        Domain::Panda => format!("/camera/{view}/{palette}"),
+        Domain::Antmaze => format!("/raster/{view}/{palette}"),
+    }
+}
+
+/// Calibration topic of a Panda view: `/camera/<view>/calibration`.
+pub fn calibration_topic(view: &str) -> String {
+    format!("/camera/{view}/calibration")
+}
+
+/// Optical frame id of a Panda view: `camera_<view>`.
+pub fn camera_frame(view: &str) -> String {
+    format!("camera_{view}")
+}
+
+/// The two domains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Domain {
+    /// Franka Panda tabletop.
+    Panda,
+    /// AntMaze.
+    Antmaze,
+}
+
+impl Domain {
+    /// `panda` or `antmaze`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Domain::Panda => "panda",
+            Domain::Antmaze => "antmaze",
+        }
+    }
+
+    /// Length of each record's time window in nanoseconds: record `i` owns
+    /// `[i * window, (i + 1) * window)` of the simulation clock. Panda: 4 s
+    /// (65 states of 0.05 s = 3.2 s); AntMaze: 30 s (513 states = 25.6 s).
+    pub fn window_ns(self) -> u64 {
+        match self {
+            Domain::Panda => 4_000_000_000,
+            Domain::Antmaze => 30_000_000_000,
+        }
+    }
+
+    /// Simulation step (s): 0.05 in both domains.
+    pub fn dt(self) -> f64 {
+        0.05
+    }
+}
+
+/// Train/validation split of a formula id: `val` when the first 8 hex digits,
+/// read as an integer, are divisible by 5 (20%), else `train`. Splitting by
+/// formula keeps every trajectory of one formula on one side.
+pub fn split_of(formula_id: &str) -> &'static str {
+    let head = formula_id.get(..8).unwrap_or(formula_id);
+    match u64::from_str_radix(head, 16) {
+        Ok(v) if v % 5 == 0 => "val",
+        _ => "train",
+    }
+}
+
+/// A dense little-endian `f64` array: `{"shape": [..], "dtype": "<f8",
+/// "data": base64}` (row-major). Stored this way because JSON decimal text is
+/// ~2.5x larger and not bit-exact in every reader.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NdArray {
+    /// Dimensions, row-major.
+    pub shape: Vec<usize>,
+    /// Always `<f8`.
+    pub dtype: String,
+    /// Base64 (standard alphabet, padded) of the little-endian values.
+    pub data: String,
+}
+
+impl NdArray {
+    /// Encodes `rows` (all of equal length `N`) as a `[rows.len(), N]` array.
+    pub fn from_rows<const N: usize>(rows: &[[f64; N]]) -> NdArray {
+        let mut bytes = Vec::with_capacity(rows.len() * N * 8);
+        for r in rows {
+            for v in r {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        NdArray {
+            shape: vec![rows.len(), N],
+            dtype: "<f8".into(),
+            data: base64::engine::general_purpose::STANDARD.encode(bytes),
+        }
+    }
+
+    /// Decodes the values, checking dtype, base64 and that the byte count
+    /// matches the shape.
+    pub fn values(&self, name: &str) -> Result<Vec<f64>> {
+        let err = |reason: String| EpisodeError::Array {
+            name: name.to_owned(),
+            reason,
+        };
+        if self.dtype != "<f8" {
+            return Err(err(format!("dtype {:?}, expected \"<f8\"", self.dtype)));
+        }
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(&self.data)
+            .map_err(|e| err(format!("bad base64: {e}")))?;
+        let n = self
+            .shape
+            .iter()
+            .try_fold(1usize, |a, &d| a.checked_mul(d))
+            .ok_or_else(|| err(format!("shape {:?} overflows", self.shape)))?;
+        if bytes.len() != n * 8 {
+            return Err(err(format!(
+                "{} bytes for shape {:?} ({} expected)",
+                bytes.len(),
+                self.shape,
+                n * 8
+            )));
+        }
+        Ok(bytes
+            .chunks_exact(8)
+            .map(|c| {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(c);
+                f64::from_le_bytes(b)
+            })
+            .collect())
+    }
+
+    /// Decodes a 2-D array into rows of `N`, checking the shape.
+    pub fn rows<const N: usize>(&self, name: &str) -> Result<Vec<[f64; N]>> {
+        if self.shape.len() != 2 || self.shape[1] != N {
+            return Err(EpisodeError::Array {
+                name: name.to_owned(),
+                reason: format!("shape {:?}, expected [_, {N}]", self.shape),
+            });
+        }
+        let v = self.values(name)?;
+        Ok(v.chunks_exact(N)
+            .map(|c| {
+                let mut r = [0.0; N];
+                r.copy_from_slice(c);
+                r
+            })
+            .collect())
+    }
+}
+
+/// The task graph in the model's coordinate-free form (see
+/// [`crate::stl::TaskGraph`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GraphMsg {
+    /// Node features `[type, t_start, t_end, ap_type, object_id, shape, left]`, BFS order.
+    pub features: Vec<[f32; 7]>,
+    /// Edges child -> parent.
+    pub edges: Vec<[usize; 2]>,
+    /// `(node, object id)` of object-referencing predicate nodes.
+    pub object_nodes: Vec<(usize, u32)>,
+}
+
+/// One image view of a record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewMsg {
+    /// View name (`custom`, `birds_eye`, `map`, `targets`); index in this list = view index `c`.
+    pub name: String,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pinhole calibration (Panda views), as also published on the calibration topic.
+    pub calibration: Option<CameraCalibration>,
+    /// World rectangle `[x_min, x_max, y_min, y_max]` of an orthographic raster (AntMaze).
+    pub raster_rect: Option<[f64; 4]>,
+    /// Image topics of this view, by palette name.
+    pub images: BTreeMap<String, String>,
+}
+
+/// Visual-token indices of one object on one grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TokenMsg {
+    /// Object identity `O<id>`.
+    pub id: u32,
+    /// Grid side (`4`, `8`, `16`: an `n x n` grid).
+    pub grid: u32,
+    /// Row-major token index of the object centre per view (`null` when outside the image).
+    pub per_view: Vec<Option<usize>>,
+    /// View-major indices `c * n * n + p` over the views where it is visible
+    /// (the grounding loss's set `R_k`).
+    pub view_major: Vec<usize>,
+}
+
+/// `vtla.Record` (topic [`TOPIC_RECORD`]): everything about a record except
+/// pixels and trajectories.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordMsg {
+    /// [`FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Domain.
+    pub domain: Domain,
+    /// Record index in the dataset (also fixes the time window).
+    pub index: u64,
+    /// Dataset seed.
+    pub seed: u64,
+    /// Start of the record's window, ns.
+    pub start_ns: u64,
+    /// End (exclusive) of the window, ns.
+    pub end_ns: u64,
+    /// Family name (`reach_stay`, `and_or`, ... / `reach`, `key_door`, ...).
+    pub family: String,
+    /// Family code 0..3.
+    pub family_code: u32,
+    /// Canonical formula text.
+    pub formula: String,
+    /// The formula's JSON form ([`Formula`] serde).
+    pub formula_json: Formula,
+    /// Formula id: first 16 hex digits of SHA-256 of the text (split key).
+    pub formula_id: String,
+    /// `train` or `val` ([`split_of`]).
+    pub split: String,
+    /// Scene objects with geometry.
+    pub objects: Vec<SceneObject>,
+    /// Predicate name -> kind and object: rebuilds the task graph.
+    pub aps: ApTable,
+    /// The coordinate-free task graph.
+    pub graph: GraphMsg,
+    /// Object colour per palette: palette name -> `O<id>` -> RGB.
+    pub palettes: BTreeMap<String, BTreeMap<String, [u8; 3]>>,
+    /// Image views, in view-index order.
+    pub views: Vec<ViewMsg>,
+    /// Token indices per object and grid.
+    pub tokens: Vec<TokenMsg>,
+    /// Number of demonstrations (messages on [`TOPIC_DEMO`]).
+    pub demos: u32,
+    /// Domain extras (AntMaze: `start_cell`, `goal_cell`).
+    pub extra: BTreeMap<String, serde_json::Value>,
+}
+
+/// `vtla.Demonstration` (topic [`TOPIC_DEMO`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemoMsg {
+    /// [`FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Record index.
+    pub index: u64,
+    /// Demonstration number within the record.
+    pub demo: u32,
+    /// Exact robustness of the formula at t = 0 (> 0).
+    pub robustness: f64,
+    /// Arrays: Panda `q` [65, 7], `u` [64, 7]; AntMaze `observations` [513, 29],
+    /// `actions` [512, 8], `xy` [512, 2].
+    pub arrays: BTreeMap<String, NdArray>,
+    /// Scalars: Panda `clearance`; AntMaze `final_distance`.
+    pub scalars: BTreeMap<String, f64>,
+    /// AntMaze: planned cell route `[row, col]`; empty for Panda.
+    pub route: Vec<[usize; 2]>,
+}
+
+/// `vtla.Robustness` (topic [`TOPIC_ROBUSTNESS`]): exact robustness of the
+/// formula at step `t` of demonstration 0, stamped at that step's time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobustnessMsg {
+    /// Record index.
+    pub index: u64,
+    /// Step.
+    pub t: u32,
+    /// `rho(tau, t)` when finite; `null` when infinite (see `inf`).
+    pub rho: Option<f64>,
+    /// `+1` / `-1` when `rho` is `+inf` / `-inf` (empty windows near the
+    /// horizon), else `0`.
+    pub inf: i8,
+}
+
+impl RobustnessMsg {
+    /// A message for `rho` at step `t` of record `index`.
+    pub fn new(index: u64, t: u32, rho: f64) -> RobustnessMsg {
+        let inf = if rho.is_infinite() {
+            rho.signum() as i8
+        } else {
+            0
+        };
+        RobustnessMsg {
+            index,
+            t,
+            rho: rho.is_finite().then_some(rho),
+            inf,
+        }
+    }
+
+    /// The value (`+-inf` restored; NaN never occurs).
+    pub fn value(&self) -> f64 {
+        match (self.rho, self.inf) {
+            (Some(v), _) => v,
+            (None, i) if i < 0 => f64::NEG_INFINITY,
+            (None, _) => f64::INFINITY,
+        }
+    }
+}
+
+/// JSON schema (draft 2020-12) text of `vtla.Record` v1.
+pub const RECORD_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Record/1","title":"vtla.Record","type":"object","required":["format_version","domain","index","seed","start_ns","end_ns","family","family_code","formula","formula_json","formula_id","split","objects","aps","graph","palettes","views","tokens","demos","extra"],"properties":{"format_version":{"const":1},"domain":{"enum":["panda","antmaze"]},"index":{"type":"integer"},"seed":{"type":"integer"},"start_ns":{"type":"integer"},"end_ns":{"type":"integer"},"family":{"type":"string"},"family_code":{"type":"integer"},"formula":{"type":"string"},"formula_json":{"type":"object"},"formula_id":{"type":"string"},"split":{"enum":["train","val"]},"objects":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"role":{"type":"string"},"shape":{"type":"string"},"centre":{"type":"array","items":{"type":"number"}},"size":{"type":"number"}}}},"aps":{"type":"object"},"graph":{"type":"object","properties":{"features":{"type":"array"},"edges":{"type":"array"},"object_nodes":{"type":"array"}}},"palettes":{"type":"object"},"views":{"type":"array"},"tokens":{"type":"array"},"demos":{"type":"integer"},"extra":{"type":"object"}}}"#;
+
+/// JSON schema text of `vtla.Demonstration` v1.
+pub const DEMO_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Demonstration/1","title":"vtla.Demonstration","type":"object","required":["format_version","index","demo","robustness","arrays","scalars","route"],"properties":{"format_version":{"const":1},"index":{"type":"integer"},"demo":{"type":"integer"},"robustness":{"type":"number"},"arrays":{"type":"object","additionalProperties":{"type":"object","required":["shape","dtype","data"],"properties":{"shape":{"type":"array","items":{"type":"integer"}},"dtype":{"const":"<f8"},"data":{"type":"string","contentEncoding":"base64"}}}},"scalars":{"type":"object","additionalProperties":{"type":"number"}},"route":{"type":"array"}}}"#;
+
+/// JSON schema text of `vtla.Robustness` v1.
+pub const ROBUSTNESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Robustness/1","title":"vtla.Robustness","type":"object","required":["index","t","rho","inf"],"properties":{"index":{"type":"integer"},"t":{"type":"integer"},"rho":{"type":["number","null"]},"inf":{"enum":[-1,0,1]}}}"#;
+
+/// One record's entry in a dataset index.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IndexEntry {
+    /// Record index.
+    pub record: u64,
+    /// File name relative to the dataset directory.
+    pub file: String,
+    /// Window start, ns.
+    pub start_ns: u64,
+    /// Window end (exclusive), ns.
+    pub end_ns: u64,
+    /// Formula id.
+    pub formula_id: String,
+    /// Family code.
+    pub family: u32,
+    /// `train` or `val`.
+    pub split: String,
+    /// Demonstrations.
+    pub demos: u32,
+}
+
+/// `index.json` of a dataset, and the per-file `episodes-NNNNN.json` sidecars.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetIndex {
+    /// [`FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Domain.
+    pub domain: Domain,
+    /// Records in the dataset (solved or not).
+    pub records: u64,
+    /// Records per file.
+    pub records_per_file: u64,
+    /// Episode files, in order.
+    pub files: Vec<String>,
+    /// Solved records, in index order.
+    pub entries: Vec<IndexEntry>,
+}

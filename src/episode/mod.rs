@@ -1,0 +1,53 @@
+//! Episode files: the reader API that training and evaluation use.
+//!
+//! A dataset directory holds MCAP episode files (`episodes-NNNNN.mcap`, 256
+//! records each by default), their per-file index sidecars
+//! (`episodes-NNNNN.json`), the merged [`DatasetIndex`] (`index.json`:
+//! record -> file, time window, formula id, family, split), `dataset.toml`
+//! (the resolved generation config) and `summary.json`. The format is
+//! versioned ([`FORMAT_VERSION`]) and described in `docs/episode-format.md`.
+//!
+//! Principal types:
+//! - [`Dataset`]: opens a directory, reads `index.json`, random access by
+//!   entry or record index ([`Dataset::get`], [`Dataset::record`]).
+//! - [`EpisodeReader`]: one MCAP file, read through its summary; reading a
+//!   record decompresses only the chunks of its time window.
+//! - [`Episode`]: one record: [`RecordMsg`] (task text and JSON, family,
+//!   formula id, split, objects, predicates, graph features, views with
+//!   calibrations, token indices per view and grid), [`EpisodeImage`]s (PNG
+//!   bytes, [`EpisodeImage::decode`]), decoded `CameraCalibration`s, the
+//!   [`Demonstration`]s as arrays and the per-step robustness of demo 0.
+//! - [`format`]: topics, schemas, message types and the array codec shared
+//!   with the writer in `vtla_datagen::episode`.
+//!
+//! Errors ([`EpisodeError`]) name the file and the byte offset of the bad
+//! record or chunk; bad or truncated input never panics.
+//!
+//! ```no_run
+//! use vtla::episode::Dataset;
+//! let ds = Dataset::open("data/panda")?;
+//! for k in 0..ds.len() {
+//!     let ep = ds.get(k)?;
+//!     let q = ep.demos[0].q()?; // 65 x 7
+//!     let img = ep.image("custom", "unique").map(|i| i.decode(ep.index()));
+//!     println!("{} {} {}", ep.record.formula, q.len(), img.is_some());
+//! }
+//! # Ok::<(), vtla::episode::EpisodeError>(())
+//! ```
+//!
+//! Limitations: the reader reads files written by `vtla-datagen` (format
+//! version 1, chunked, with a summary section); it does not read arbitrary
+//! MCAP files or the Foxglove-only topics (`/scene`, `/robot`, `/tf`, `/vtla/task`).
+
+mod error;
+pub mod format;
+mod reader;
+
+pub use error::{EpisodeError, Result};
+pub use format::{
+    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, RecordMsg, split_of,
+};
+pub use reader::{
+    Array, Dataset, Demonstration, Episode, EpisodeImage, EpisodeReader, FILE_METADATA, FileInfo,
+    INDEX_FILE,
+};

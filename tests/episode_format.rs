@@ -1,0 +1,120 @@
+//! Episode format helpers and reader errors on input that is not a dataset:
+//! the array codec is bit-exact, splits follow the documented rule, and
+//! missing, empty, garbage or mis-versioned input gives an error naming the
+//! path (and offset), never a panic.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use vtla::episode::{Dataset, EpisodeError, EpisodeReader, NdArray, split_of};
+
+#[test]
+fn arrays_round_trip_bit_exact_and_reject_bad_shapes() {
+    let rows = vec![
+        [0.1, -2.5e-300, f64::MAX],
+        [f64::MIN_POSITIVE, -0.0, 1.0 / 3.0],
+    ];
+    let a = NdArray::from_rows(&rows);
+    assert_eq!(a.shape, vec![2, 3]);
+    assert_eq!(a.dtype, "<f8");
+    let back: Vec<[f64; 3]> = a.rows("x").unwrap();
+    for (r, s) in back.iter().zip(&rows) {
+        for (x, y) in r.iter().zip(s) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+    }
+    // Independent decoding of the documented layout: base64 of little-endian f64.
+    use base64::Engine as _;
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(&a.data)
+        .unwrap();
+    assert_eq!(bytes.len(), 48);
+    assert_eq!(&bytes[..8], &0.1f64.to_le_bytes());
+    assert!(a.rows::<4>("x").is_err());
+    let mut short = a.clone();
+    short.shape = vec![3, 3];
+    assert!(matches!(short.values("x"), Err(EpisodeError::Array { .. })));
+    let mut bad = a.clone();
+    bad.data.push('!');
+    assert!(bad.values("x").is_err());
+    let mut huge = a;
+    huge.shape = vec![usize::MAX, 2];
+    assert!(huge.values("x").is_err());
+}
+
+#[test]
+fn split_is_by_formula_id() {
+    assert_eq!(split_of("0000000500000000"), "val");
+    assert_eq!(split_of("0000000600000000"), "train");
+    assert_eq!(split_of("zz"), "train");
+    let ids: Vec<String> = (0..1000u32)
+        .map(|i| format!("{:08x}00000000", i.wrapping_mul(2654435761)))
+        .collect();
+    let val = ids.iter().filter(|i| split_of(i) == "val").count();
+    assert!((150..250).contains(&val), "{val}");
+}
+
+#[test]
+fn bad_inputs_name_the_path_and_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.mcap");
+    let e = EpisodeReader::open(&missing).unwrap_err();
+    assert!(
+        matches!(e, EpisodeError::Io { .. }) && e.to_string().contains("nope.mcap"),
+        "{e}"
+    );
+    let empty = dir.path().join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    match EpisodeReader::open(&empty).unwrap_err() {
+        EpisodeError::Truncated { offset, len, path } => {
+            assert_eq!((offset, len), (0, 0));
+            assert!(path.ends_with("empty.mcap"));
+        }
+        e => panic!("{e}"),
+    }
+    let garbage = dir.path().join("garbage.mcap");
+    std::fs::write(&garbage, vec![0x42u8; 4096]).unwrap();
+    match EpisodeReader::open(&garbage).unwrap_err() {
+        EpisodeError::Malformed { offset, .. } => assert_eq!(offset, 0),
+        e => panic!("{e}"),
+    }
+    // Magic, then a record claiming more bytes than the file has.
+    let mut b = b"\x89MCAP0\r\n".to_vec();
+    b.push(0x01);
+    b.extend_from_slice(&1000u64.to_le_bytes());
+    b.extend_from_slice(&[0u8; 20]);
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &b).unwrap();
+    match EpisodeReader::open(&cut).unwrap_err() {
+        EpisodeError::Truncated { offset, .. } => assert_eq!(offset, 8),
+        e => panic!("{e}"),
+    }
+    // Dataset directories: missing index, bad JSON, other version, escaping file names.
+    assert!(matches!(
+        Dataset::open(dir.path()),
+        Err(EpisodeError::Io { .. })
+    ));
+    std::fs::write(dir.path().join("index.json"), b"{").unwrap();
+    assert!(matches!(
+        Dataset::open(dir.path()),
+        Err(EpisodeError::Index { .. })
+    ));
+    let idx = |v: u32, file: &str| {
+        format!(
+            r#"{{"format_version":{v},"domain":"panda","records":1,"records_per_file":1,"files":["{file}"],"entries":[{{"record":0,"file":"{file}","start_ns":0,"end_ns":1,"formula_id":"00","family":0,"split":"val","demos":1}}]}}"#
+        )
+    };
+    std::fs::write(dir.path().join("index.json"), idx(99, "a.mcap")).unwrap();
+    assert!(matches!(
+        Dataset::open(dir.path()),
+        Err(EpisodeError::Version { found: 99, .. })
+    ));
+    std::fs::write(dir.path().join("index.json"), idx(1, "../a.mcap")).unwrap();
+    assert!(matches!(
+        Dataset::open(dir.path()),
+        Err(EpisodeError::Index { .. })
+    ));
+    std::fs::write(dir.path().join("index.json"), idx(1, "a.mcap")).unwrap();
+    let ds = Dataset::open(dir.path()).unwrap();
+    assert_eq!(ds.len(), 1);
+    let e = ds.get(0).unwrap_err();
+    assert!(e.to_string().contains("a.mcap"), "{e}");
+}
