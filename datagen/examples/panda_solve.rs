@@ -22,11 +22,23 @@ fn main() {
         .filter(|i| only.is_none_or(|o| o == *i))
         .map(|i| {
             let mut rng = record_rng(seed, i);
-            let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
+            let task =
+                PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
             let t0 = Instant::now();
             let rep = solver.solve(&task, &cfg, &mut rng);
-            let line = format!("{i:3} demos {} iters {:4} {:?} {}", rep.demos.len(), rep.iterations, rep.rejections, task.text());
-            (task.family.code() as usize, !rep.demos.is_empty(), t0.elapsed().as_secs_f64(), line)
+            let line = format!(
+                "{i:3} demos {} iters {:4} {:?} {}",
+                rep.demos.len(),
+                rep.iterations,
+                rep.rejections,
+                task.text()
+            );
+            (
+                task.family.code() as usize,
+                !rep.demos.is_empty(),
+                t0.elapsed().as_secs_f64(),
+                line,
+            )
         })
         .collect();
     let mut fam = [[0u32; 2]; 4];
@@ -41,5 +53,8 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     let solved: u32 = fam.iter().map(|f| f[1]).sum();
-    println!("solved {solved}/{n}; per family [records, solved]: {fam:?}; median {:.2}s", times[times.len() / 2]);
+    println!(
+        "solved {solved}/{n}; per family [records, solved]: {fam:?}; median {:.2}s",
+        times[times.len() / 2]
+    );
 }

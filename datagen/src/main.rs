@@ -10,7 +10,12 @@ mod robot_cmd;
 
 /// Generate vtla datasets: MCAP episodes, dataset index and summary.
 #[derive(Debug, Parser)]
-#[command(name = "datagen", version, about, args_conflicts_with_subcommands = true)]
+#[command(
+    name = "datagen",
+    version,
+    about,
+    args_conflicts_with_subcommands = true
+)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,

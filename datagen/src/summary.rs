@@ -44,9 +44,14 @@ pub struct Summary {
 
 impl Summary {
     /// Counts `tallies` of a run that took `seconds` of wall-clock time.
-    pub fn new(tallies: impl IntoIterator<Item = RecordTally>, families: u8, seconds: f64) -> Summary {
-        let mut per_family: BTreeMap<String, FamilyCounts> =
-            (0..families).map(|f| (f.to_string(), FamilyCounts::default())).collect();
+    pub fn new(
+        tallies: impl IntoIterator<Item = RecordTally>,
+        families: u8,
+        seconds: f64,
+    ) -> Summary {
+        let mut per_family: BTreeMap<String, FamilyCounts> = (0..families)
+            .map(|f| (f.to_string(), FamilyCounts::default()))
+            .collect();
         let (mut records, mut solved, mut demos) = (0, 0, 0);
         let mut failures = BTreeMap::new();
         for t in tallies {
@@ -68,7 +73,11 @@ impl Summary {
             demos,
             per_family,
             failures,
-            seconds_per_record: if records > 0 { seconds / records as f64 } else { 0.0 },
+            seconds_per_record: if records > 0 {
+                seconds / records as f64
+            } else {
+                0.0
+            },
         }
     }
 }

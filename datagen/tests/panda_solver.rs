@@ -16,7 +16,10 @@ use vtla_datagen::panda::{
 use vtla_datagen::seed::record_rng;
 
 fn run(jobs: usize, records: u64) -> Vec<PandaRecord> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .unwrap();
     let (outcomes, summary) =
         pool.install(|| panda::generate(&PandaConfig::default(), 5, records, &|_| {}).unwrap());
     assert_eq!(summary.records, records);
@@ -28,8 +31,10 @@ fn run(jobs: usize, records: u64) -> Vec<PandaRecord> {
 fn independent_robustness(r: &PandaRecord, q: &[[f64; 7]]) -> f64 {
     let robot = Robot::panda().unwrap();
     let chain = robot.panda_arm_chain().unwrap();
-    let (i7, i8) =
-        (chain.link_index("panda_link7").unwrap(), chain.link_index("panda_link8").unwrap());
+    let (i7, i8) = (
+        chain.link_index("panda_link7").unwrap(),
+        chain.link_index("panda_link8").unwrap(),
+    );
     let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for qt in q {
         let frames = chain.fk(qt).unwrap();
@@ -38,10 +43,17 @@ fn independent_robustness(r: &PandaRecord, q: &[[f64; 7]]) -> f64 {
         for o in &r.objects {
             let c = Vector3::from(o.centre);
             let (name, h) = match o.role {
-                ObjectRole::Obstacle => (format!("obs_O{}", o.id), panda_obstacle(&flange, &c, o.size).0),
+                ObjectRole::Obstacle => (
+                    format!("obs_O{}", o.id),
+                    panda_obstacle(&flange, &c, o.size).0,
+                ),
                 _ => (
                     format!("goal_O{}", o.id),
-                    PandaGoal { centre: c, half_size: o.size }.value(&flange, &link7),
+                    PandaGoal {
+                        centre: c,
+                        half_size: o.size,
+                    }
+                    .value(&flange, &link7),
                 ),
             };
             cols.entry(name).or_default().push(h);
@@ -84,7 +96,9 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
             let task = PandaTask {
                 family: r.family,
                 formula: r.formula_json.clone(),
-                scene: PandaScene { objects: r.objects.clone() },
+                scene: PandaScene {
+                    objects: r.objects.clone(),
+                },
             };
             solver.verify(&task, &d.u).unwrap();
         }
@@ -104,12 +118,16 @@ fn impossible_task_has_no_demonstration() {
     let task = PandaTask {
         family: Family::ReachStay,
         formula: "F[0,1] goal_O3".parse().unwrap(),
-        scene: PandaScene { objects: vec![cube] },
+        scene: PandaScene {
+            objects: vec![cube],
+        },
     };
     let solver = PandaSolver::new().unwrap();
-    let mut cfg = vtla_datagen::panda::SolverConfig::default();
-    cfg.iterations = 20;
-    cfg.restarts = 0;
+    let cfg = vtla_datagen::panda::SolverConfig {
+        iterations: 20,
+        restarts: 0,
+        ..Default::default()
+    };
     let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
     assert!(report.demos.is_empty());
     assert!(report.rejections.contains_key("robustness"));

@@ -162,7 +162,7 @@ fn family_shapes_follow_the_reference() {
             NodeKind::U => false,
         }));
     }
-    assert!(max_targets >= 5 && max_targets <= 8, "{max_targets}");
+    assert!((5..=8).contains(&max_targets), "{max_targets}");
 }
 
 #[test]

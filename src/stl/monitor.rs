@@ -90,7 +90,9 @@ impl<T: Real> Monitor<T> {
     pub fn robustness_batch(&self, traces: &[Trace<T>]) -> Vec<T> {
         traces
             .par_iter()
-            .map_init(Workspace::default, |ws, trace| self.evaluate_range(ws, trace, 0)[0])
+            .map_init(Workspace::default, |ws, trace| {
+                self.evaluate_range(ws, trace, 0)[0]
+            })
             .collect()
     }
 
@@ -98,7 +100,9 @@ impl<T: Real> Monitor<T> {
     pub fn robustness_trace_batch(&self, traces: &[Trace<T>]) -> Vec<Vec<T>> {
         traces
             .par_iter()
-            .map_init(Workspace::default, |ws, trace| self.evaluate(ws, trace).to_vec())
+            .map_init(Workspace::default, |ws, trace| {
+                self.evaluate(ws, trace).to_vec()
+            })
             .collect()
     }
 
@@ -129,7 +133,9 @@ impl<T: Real> Monitor<T> {
             let (done, rest) = ws.bufs.split_at_mut(i);
             let out = &mut rest[0];
             out.resize(n, T::zero());
-            let Some((lo, hi)) = ws.ranges[i] else { continue };
+            let Some((lo, hi)) = ws.ranges[i] else {
+                continue;
+            };
             let range = lo..=hi;
             match node {
                 Node::Const(v) => {
@@ -194,7 +200,11 @@ fn window_extreme<T: Real>(
     take_max: bool,
 ) {
     let n = x.len();
-    let empty = if take_max { T::neg_infinity() } else { T::infinity() };
+    let empty = if take_max {
+        T::neg_infinity()
+    } else {
+        T::infinity()
+    };
     // A monotone queue of indices in a plain buffer: every index is pushed
     // once, so `n` slots without wrap-around suffice; live entries are
     // `queue[front..back]`, highest index first.
@@ -230,7 +240,11 @@ fn window_extreme<T: Real>(
         while back > front && queue[front] > end {
             front += 1;
         }
-        out[t] = if start >= n || back == front { empty } else { x[queue[front]] };
+        out[t] = if start >= n || back == front {
+            empty
+        } else {
+            x[queue[front]]
+        };
     }
 }
 
@@ -263,10 +277,22 @@ fn until<T: Real>(
             // G[0,0] phi is phi itself.
             g[lo..=hi].copy_from_slice(&phi[lo..=hi]);
         }
-        window_extreme(psi, 0, b - a, (first, hi.saturating_add(a).min(n - 1)), f, deque, true);
+        window_extreme(
+            psi,
+            0,
+            b - a,
+            (first, hi.saturating_add(a).min(n - 1)),
+            f,
+            deque,
+            true,
+        );
     }
     for t in lo..=hi {
         let s = t.saturating_add(a);
-        out[t] = if s >= n { T::neg_infinity() } else { min(g[t], min(unbounded[s], f[s])) };
+        out[t] = if s >= n {
+            T::neg_infinity()
+        } else {
+            min(g[t], min(unbounded[s], f[s]))
+        };
     }
 }

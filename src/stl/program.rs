@@ -54,7 +54,12 @@ impl Program {
     /// The steps of each node that the root's values at `0..=root_hi` depend
     /// on, for a trace of `n` samples (`None`: none). Windows are clipped at the
     /// trace end; each node has one parent, so one range per node suffices.
-    pub(crate) fn needed_ranges(&self, n: usize, root_hi: usize, out: &mut Vec<Option<(usize, usize)>>) {
+    pub(crate) fn needed_ranges(
+        &self,
+        n: usize,
+        root_hi: usize,
+        out: &mut Vec<Option<(usize, usize)>>,
+    ) {
         out.clear();
         out.resize(self.nodes.len(), None);
         out[self.root()] = Some((0, root_hi.min(n - 1)));

@@ -26,11 +26,12 @@ mod fox;
 mod panda;
 mod writer;
 
+pub use crate::panda::panda_aps;
 pub use antmaze::{AntEpisodes, formula_id};
 pub use dataset::{
     DatasetConfig, FileIndex, FileTiming, PaletteChoice, Progress, RunReport, Shard, build_index,
     file_name, generate, read_config,
 };
 pub use error::{EpisodeWriteError, Result};
-pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes, panda_aps};
+pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes};
 pub use writer::{CHUNK_SIZE, EpisodeWriter, EpisodeWriterBuilder, publish, write_file};

@@ -18,14 +18,14 @@ use vtla::episode::format::{
 };
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::{Chain, PANDA_Q0, Pose, Robot, panda_base};
-use vtla::scene::{ObjectRole, SceneObject, Shape};
+use vtla::scene::{ObjectRole, Shape};
 use vtla::stl::predicate::{PandaGoal, panda_obstacle};
-use vtla::stl::{ApInfo, ApTable, ApType, Monitor, TaskGraph};
+use vtla::stl::{Monitor, TaskGraph};
 
 use super::error::Result;
 use super::fox;
 use super::writer::EpisodeWriter;
-use crate::panda::{PandaRecord, goal_predicate, obstacle_predicate};
+use crate::panda::{PandaRecord, goal_predicate, obstacle_predicate, panda_aps};
 use crate::render::{
     PandaRenderConfig, PandaRenderer, TABLE_TOP_Z, TABLE_X, TABLE_Y, TableScene, encode_png,
 };
@@ -52,29 +52,6 @@ pub struct PandaEpisodes {
     link7: usize,
     link8: usize,
     palettes: Vec<Palette>,
-}
-
-/// Predicate table of a Panda scene (`goal_O<id>` reach, `obs_O<id>` obstacle).
-pub fn panda_aps(objects: &[SceneObject]) -> ApTable {
-    objects
-        .iter()
-        .map(|o| match o.role {
-            ObjectRole::Obstacle => (
-                obstacle_predicate(o.id),
-                ApInfo {
-                    ap_type: ApType::Obstacle,
-                    object: Some(o.clone()),
-                },
-            ),
-            _ => (
-                goal_predicate(o.id),
-                ApInfo {
-                    ap_type: ApType::Reach,
-                    object: Some(o.clone()),
-                },
-            ),
-        })
-        .collect()
 }
 
 /// The graph message of a formula and predicate table.

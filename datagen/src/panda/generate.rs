@@ -69,7 +69,12 @@ pub fn generate_record(
     let task = match PandaTask::sample(&mut rng, &cfg.scene, skeleton, None) {
         Ok(t) => t,
         Err(e) => {
-            return PandaOutcome { index, family: None, record: None, failure: Some(format!("scene: {e}")) };
+            return PandaOutcome {
+                index,
+                family: None,
+                record: None,
+                failure: Some(format!("scene: {e}")),
+            };
         }
     };
     let report = solver.solve(&task, &cfg.solver, &mut rng);

@@ -16,4 +16,4 @@ mod tasks;
 pub use generate::{PandaConfig, PandaOutcome, PandaRecord, generate, generate_record};
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 pub use solver::{DT, Demonstration, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig};
-pub use tasks::{Family, PandaTask, TaskError, goal_predicate, obstacle_predicate};
+pub use tasks::{Family, PandaTask, TaskError, goal_predicate, obstacle_predicate, panda_aps};

@@ -27,6 +27,9 @@
 //! expanded into their reach and gripper-down terms. All gradients are analytic
 //! (chain Jacobians, reverse-mode smooth robustness).
 
+// Index loops over the seven joints and the 65 states read clearer than zips.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::BTreeMap;
 
 use nalgebra::{Point3, Vector3};
@@ -282,7 +285,11 @@ impl PandaSolver {
                 let c = Vector3::from(o.centre);
                 let h = match o.role {
                     ObjectRole::Obstacle => panda_obstacle(&flange, &c, o.size).0,
-                    _ => PandaGoal { centre: c, half_size: o.size }.value(&flange, &link7),
+                    _ => PandaGoal {
+                        centre: c,
+                        half_size: o.size,
+                    }
+                    .value(&flange, &link7),
                 };
                 cols.entry(name.clone()).or_default().push(h);
             }
@@ -306,23 +313,38 @@ impl PandaSolver {
                     }
                 }
                 for a in parts(&task.formula) {
-                    let sub = PandaTask { formula: a.clone(), ..task.clone() };
+                    let sub = PandaTask {
+                        formula: a.clone(),
+                        ..task.clone()
+                    };
                     eprintln!("    {:+.4}  {}", self.exact_robustness(&sub, &q), a);
                 }
             }
             return Err(Rejection::Robustness(rho));
         }
-        self.chain.check_trajectory(&q, DT).map_err(|e| Rejection::Limits(e.to_string()))?;
+        self.chain
+            .check_trajectory(&q, DT)
+            .map_err(|e| Rejection::Limits(e.to_string()))?;
         if u.iter().flatten().any(|v| v.abs() > 1.0) {
             return Err(Rejection::Limits("a control exceeds 1 rad/s".into()));
         }
         let obstacles = Self::obstacles(&task.scene.objects);
         let sweep = SweepChecker::new(&self.chain, &self.collision, SweepOptions::default());
-        let report = sweep.check(&q, &obstacles).map_err(|e| Rejection::Collision(e.to_string()))?;
+        let report = sweep
+            .check(&q, &obstacles)
+            .map_err(|e| Rejection::Collision(e.to_string()))?;
         if let Some(hit) = report.first_hit {
-            return Err(Rejection::Collision(format!("{:?} at step {}", hit.kind, hit.step)));
+            return Err(Rejection::Collision(format!(
+                "{:?} at step {}",
+                hit.kind, hit.step
+            )));
         }
-        Ok(Demonstration { q, u: u.to_vec(), robustness: rho, clearance: report.min_distance })
+        Ok(Demonstration {
+            q,
+            u: u.to_vec(),
+            robustness: rho,
+            clearance: report.min_distance,
+        })
     }
 
     /// Draws a plan from the formula: one [`Visit`] per goal to reach, with
@@ -341,7 +363,14 @@ impl PandaSolver {
         match f {
             Formula::Pred { name } => {
                 if let Some(&k) = targets.get(name) {
-                    out.push(Visit { target: k, step: t0, stay: 0, anchor, window: (0, 0), offset: 0 });
+                    out.push(Visit {
+                        target: k,
+                        step: t0,
+                        stay: 0,
+                        anchor,
+                        window: (0, 0),
+                        offset: 0,
+                    });
                 }
             }
             Formula::Always { interval, arg } => {
@@ -351,7 +380,12 @@ impl PandaSolver {
                     visit.stay += interval.b() as usize;
                 }
             }
-            Formula::Eventually { interval, arg } | Formula::Until { interval, right: arg, .. } => {
+            Formula::Eventually { interval, arg }
+            | Formula::Until {
+                interval,
+                right: arg,
+                ..
+            } => {
                 let (a, b) = (interval.a() as usize, interval.b() as usize);
                 let u: f64 = rng.random();
                 let offset = a + ((b.min(STEPS) - a.min(STEPS)) as f64 * u * u).round() as usize;
@@ -368,11 +402,21 @@ impl PandaSolver {
             Formula::And { args } => {
                 // Goals first: they anchor the windows of their sibling F's.
                 let start = out.len();
-                for a in args.iter().filter(|a| !matches!(a, Formula::Eventually { .. } | Formula::Until { .. })) {
+                for a in args
+                    .iter()
+                    .filter(|a| !matches!(a, Formula::Eventually { .. } | Formula::Until { .. }))
+                {
                     Self::plan(a, t0, anchor, targets, rng, out);
                 }
-                let inner = if out.len() > start { Some(start) } else { anchor };
-                for a in args.iter().filter(|a| matches!(a, Formula::Eventually { .. } | Formula::Until { .. })) {
+                let inner = if out.len() > start {
+                    Some(start)
+                } else {
+                    anchor
+                };
+                for a in args
+                    .iter()
+                    .filter(|a| matches!(a, Formula::Eventually { .. } | Formula::Until { .. }))
+                {
                     Self::plan(a, t0, inner, targets, rng, out);
                 }
             }
@@ -411,7 +455,11 @@ impl PandaSolver {
         for _ in 0..=pairs.len() {
             let mut changed = false;
             for &(x, y) in &pairs {
-                let y_step = visits.iter().filter(|v| v.target == y).map(|v| v.step).min();
+                let y_step = visits
+                    .iter()
+                    .filter(|v| v.target == y)
+                    .map(|v| v.step)
+                    .min();
                 if let Some(ys) = y_step {
                     for v in visits.iter_mut().filter(|v| v.target == x && v.step <= ys) {
                         v.step = ys + 1;
@@ -435,7 +483,9 @@ impl PandaSolver {
         };
         for &i in &order {
             let v = visits[i];
-            let Some(qk) = waypoints.at[v.target] else { continue };
+            let Some(qk) = waypoints.at[v.target] else {
+                continue;
+            };
             // Half of the hops come down onto the target from above it, which
             // clears obstacles on the table between two targets.
             let via = waypoints.above[v.target].filter(|_| rng.random_bool(0.5));
@@ -473,7 +523,10 @@ impl PandaSolver {
     /// Gripper-down IK solution of the flange at each target's reach-ball
     /// centre (`None` for obstacles and unreachable targets).
     fn waypoints(&self, task: &PandaTask) -> Waypoints {
-        Waypoints { at: self.ik_waypoints(task, 0.0), above: self.ik_waypoints(task, VIA_LIFT) }
+        Waypoints {
+            at: self.ik_waypoints(task, 0.0),
+            above: self.ik_waypoints(task, VIA_LIFT),
+        }
     }
 
     /// Gripper-down IK of the flange `lift` metres above each target's
@@ -488,8 +541,11 @@ impl PandaSolver {
                 if o.role == ObjectRole::Obstacle {
                     return None;
                 }
-                let world =
-                    Point3::new(o.centre[0], o.centre[1], o.centre[2] + PandaGoal::HEIGHT_OFFSET + lift);
+                let world = Point3::new(
+                    o.centre[0],
+                    o.centre[1],
+                    o.centre[2] + PandaGoal::HEIGHT_OFFSET + lift,
+                );
                 let target = IkTarget {
                     link: self.link8,
                     tool_point: Point3::origin(),
@@ -517,7 +573,11 @@ impl PandaSolver {
         ws: &mut Scratch,
         grad_raw: &mut [f64],
     ) -> (f64, f64) {
-        let Problem { conjuncts, signals, obstacles } = problem;
+        let Problem {
+            conjuncts,
+            signals,
+            obstacles,
+        } = problem;
         let n = STEPS + 1;
         let u: Vec<f64> = raw.iter().map(|r| r.tanh()).collect();
         // States.
@@ -548,8 +608,18 @@ impl PandaSolver {
             let link7_root = frames[self.link7].translation.vector;
             let flange = (self.base * frames[self.link8]).translation.vector;
             let link7 = (self.base * frames[self.link7]).translation.vector;
-            self.chain.point_jacobian_into(frames, self.link8, &Point3::from(flange_root), &mut cols);
-            self.chain.point_jacobian_into(frames, self.link7, &Point3::from(link7_root), &mut cols7);
+            self.chain.point_jacobian_into(
+                frames,
+                self.link8,
+                &Point3::from(flange_root),
+                &mut cols,
+            );
+            self.chain.point_jacobian_into(
+                frames,
+                self.link7,
+                &Point3::from(link7_root),
+                &mut cols7,
+            );
             for (p, s) in signals.iter().enumerate() {
                 let (h, d8, d7) = match s {
                     Signal::Reach(goal) => {
@@ -599,7 +669,8 @@ impl PandaSolver {
                     if p.z < floor {
                         loss += w * (floor - p.z);
                         let origin = Point3::from(frames[l].translation.vector);
-                        self.chain.point_jacobian_into(frames, l, &origin, &mut ws.cols);
+                        self.chain
+                            .point_jacobian_into(frames, l, &origin, &mut ws.cols);
                         for k in 0..DOF {
                             dq[t][k] -= w * ws.cols[k].z;
                         }
@@ -690,7 +761,10 @@ impl PandaSolver {
         let names = expanded.predicates();
         // One hinge on the whole formula (a hinge per top-level conjunct was
         // tried and solved fewer records: the conjuncts then fight each other).
-        let conjuncts = vec![(SmoothMonitor::new(&expanded, cfg.tau), (0..names.len()).collect())];
+        let conjuncts = vec![(
+            SmoothMonitor::new(&expanded, cfg.tau),
+            (0..names.len()).collect(),
+        )];
         let mut by_name: BTreeMap<String, Signal> = BTreeMap::new();
         for o in &task.scene.objects {
             let c = Vector3::from(o.centre);
@@ -700,23 +774,46 @@ impl PandaSolver {
                 }
                 _ => {
                     let g = goal_predicate(o.id);
-                    by_name.insert(format!("{g}_reach"), Signal::Reach(PandaGoal { centre: c, half_size: o.size }));
+                    by_name.insert(
+                        format!("{g}_reach"),
+                        Signal::Reach(PandaGoal {
+                            centre: c,
+                            half_size: o.size,
+                        }),
+                    );
                     by_name.insert(format!("{g}_down"), Signal::Down);
                 }
             }
         }
-        let signals: Vec<Signal> = names.iter().filter_map(|p| by_name.get(p).copied()).collect();
-        let obstacles: Vec<(Obstacle, Option<(Vector3<f64>, f64)>)> = task
+        let signals: Vec<Signal> = names
+            .iter()
+            .filter_map(|p| by_name.get(p).copied())
+            .collect();
+        let obstacles: Vec<ObstacleBall> = task
             .scene
             .obstacles()
-            .map(|o| (Obstacle::sphere(Point3::from(o.centre), o.size), Some((Vector3::from(o.centre), o.size))))
+            .map(|o| {
+                (
+                    Obstacle::sphere(Point3::from(o.centre), o.size),
+                    Some((Vector3::from(o.centre), o.size)),
+                )
+            })
             .chain(std::iter::once((Obstacle::panda_table(), None)))
             .collect();
-        Problem { conjuncts, signals, obstacles }
+        Problem {
+            conjuncts,
+            signals,
+            obstacles,
+        }
     }
 
     /// Optimises and verifies candidates for `task`.
-    pub fn solve<R: Rng + ?Sized>(&self, task: &PandaTask, cfg: &SolverConfig, rng: &mut R) -> SolveReport {
+    pub fn solve<R: Rng + ?Sized>(
+        &self,
+        task: &PandaTask,
+        cfg: &SolverConfig,
+        rng: &mut R,
+    ) -> SolveReport {
         let problem = self.problem(task, cfg);
         let waypoints = self.waypoints(task);
         let mut report = SolveReport::default();
@@ -728,11 +825,14 @@ impl PandaSolver {
             report.rejections.clear();
             // Draw `plans_per_candidate` warm starts per candidate slot and keep
             // the ones with the best exact robustness (cheap: FK + monitor).
-            let mut starts: Vec<(f64, Vec<f64>)> = (0..cfg.candidates.max(1) * cfg.plans_per_candidate.max(1))
+            let mut starts: Vec<(f64, Vec<f64>)> = (0..cfg.candidates.max(1)
+                * cfg.plans_per_candidate.max(1))
                 .map(|_| {
                     let raw = self.warm_start(task, &waypoints, rng);
-                    let u: Vec<[f64; DOF]> =
-                        raw.chunks(DOF).map(|ch| std::array::from_fn(|k| ch[k].tanh())).collect();
+                    let u: Vec<[f64; DOF]> = raw
+                        .chunks(DOF)
+                        .map(|ch| std::array::from_fn(|k| ch[k].tanh()))
+                        .collect();
                     (self.exact_robustness(task, &self.rollout(&u)), raw)
                 })
                 .collect();
@@ -763,8 +863,14 @@ impl PandaSolver {
                                 report.demos.push(demo);
                             }
                             Err(why) if it == cfg.iterations || it == 0 => {
-                                let key = if it == 0 { format!("warm_start_{}", why.kind()) } else { why.kind().to_owned() };
-                                if std::env::var_os("VTLA_DEBUG_SOLVER").is_some() { eprintln!("it {it}: {why:?}"); }
+                                let key = if it == 0 {
+                                    format!("warm_start_{}", why.kind())
+                                } else {
+                                    why.kind().to_owned()
+                                };
+                                if std::env::var_os("VTLA_DEBUG_SOLVER").is_some() {
+                                    eprintln!("it {it}: {why:?}");
+                                }
                                 *report.rejections.entry(key).or_insert(0) += 1;
                             }
                             Err(_) => {}
@@ -802,13 +908,16 @@ impl PandaSolver {
     }
 }
 
+/// An obstacle with its bounding ball (`None`: the table top).
+type ObstacleBall = (Obstacle, Option<(Vector3<f64>, f64)>);
+
 /// What [`PandaSolver::loss_and_grad`] optimises for one task.
 struct Problem {
     /// One smooth monitor per top-level conjunct, with the indices of its
     /// predicates among `signals`.
     conjuncts: Vec<(SmoothMonitor<f64>, Vec<usize>)>,
     signals: Vec<Signal>,
-    obstacles: Vec<(Obstacle, Option<(Vector3<f64>, f64)>)>,
+    obstacles: Vec<ObstacleBall>,
 }
 
 /// Scratch buffers reused across loss evaluations.
@@ -824,14 +933,12 @@ struct Scratch {
 /// `(X, Y)` target indices of every `!X U[a,b] Y` with goal predicates X, Y.
 fn until_pairs(f: &Formula, targets: &BTreeMap<String, usize>) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
-    if let Formula::Until { left, right, .. } = f {
-        if let (Formula::Not { arg }, Formula::Pred { name: y }) = (left.as_ref(), right.as_ref()) {
-            if let (Formula::Pred { name: x }, Some(&yi)) = (arg.as_ref(), targets.get(y)) {
-                if let Some(&xi) = targets.get(x) {
-                    out.push((xi, yi));
-                }
-            }
-        }
+    if let Formula::Until { left, right, .. } = f
+        && let (Formula::Not { arg }, Formula::Pred { name: y }) = (left.as_ref(), right.as_ref())
+        && let (Formula::Pred { name: x }, Some(&yi)) = (arg.as_ref(), targets.get(y))
+        && let Some(&xi) = targets.get(x)
+    {
+        out.push((xi, yi));
     }
     for c in f.children() {
         out.extend(until_pairs(c, targets));
@@ -848,15 +955,25 @@ fn expand_goals(f: &Formula) -> Formula {
         ]),
         Formula::Pred { .. } | Formula::True | Formula::False => f.clone(),
         Formula::Not { arg } => Formula::not(expand_goals(arg)),
-        Formula::And { args } => Formula::And { args: args.iter().map(expand_goals).collect() },
-        Formula::Or { args } => Formula::Or { args: args.iter().map(expand_goals).collect() },
-        Formula::Eventually { interval, arg } => {
-            Formula::Eventually { interval: *interval, arg: Box::new(expand_goals(arg)) }
-        }
-        Formula::Always { interval, arg } => {
-            Formula::Always { interval: *interval, arg: Box::new(expand_goals(arg)) }
-        }
-        Formula::Until { interval, left, right } => Formula::Until {
+        Formula::And { args } => Formula::And {
+            args: args.iter().map(expand_goals).collect(),
+        },
+        Formula::Or { args } => Formula::Or {
+            args: args.iter().map(expand_goals).collect(),
+        },
+        Formula::Eventually { interval, arg } => Formula::Eventually {
+            interval: *interval,
+            arg: Box::new(expand_goals(arg)),
+        },
+        Formula::Always { interval, arg } => Formula::Always {
+            interval: *interval,
+            arg: Box::new(expand_goals(arg)),
+        },
+        Formula::Until {
+            interval,
+            left,
+            right,
+        } => Formula::Until {
             interval: *interval,
             left: Box::new(expand_goals(left)),
             right: Box::new(expand_goals(right)),
@@ -879,12 +996,15 @@ mod tests {
     fn objective_gradient_matches_finite_differences() {
         let solver = PandaSolver::new().unwrap();
         let skeleton = Skeleton::panda_q0().unwrap();
-        let mut cfg = SolverConfig::default();
         // A soft temperature keeps the objective smooth at the FD scale.
-        cfg.tau = 20.0;
+        let cfg = SolverConfig {
+            tau: 20.0,
+            ..SolverConfig::default()
+        };
         for record in 0..6 {
             let mut rng = record_rng(3, record);
-            let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
+            let task =
+                PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
             let problem = solver.problem(&task, &cfg);
             let waypoints = solver.waypoints(&task);
             let mut raw = solver.warm_start(&task, &waypoints, &mut rng);
@@ -902,8 +1022,12 @@ mod tests {
                 plus[i] += h;
                 let mut minus = raw.clone();
                 minus[i] -= h;
-                let lp = solver.loss_and_grad(&plus, &problem, &cfg, &mut ws, &mut scratch).0;
-                let lm = solver.loss_and_grad(&minus, &problem, &cfg, &mut ws, &mut scratch).0;
+                let lp = solver
+                    .loss_and_grad(&plus, &problem, &cfg, &mut ws, &mut scratch)
+                    .0;
+                let lm = solver
+                    .loss_and_grad(&minus, &problem, &cfg, &mut ws, &mut scratch)
+                    .0;
                 let fd = (lp - lm) / (2.0 * h);
                 assert!(
                     (fd - grad[i]).abs() < 1e-4 * (1.0 + fd.abs()),

@@ -94,6 +94,27 @@ pub fn obstacle_predicate(id: u32) -> String {
     format!("obs_O{id}")
 }
 
+/// Predicate table of Panda objects: `goal_O<id>` (reach) for targets,
+/// `obs_O<id>` (obstacle) for obstacles.
+pub fn panda_aps(objects: &[SceneObject]) -> ApTable {
+    objects
+        .iter()
+        .map(|o| {
+            let (name, ap_type) = match o.role {
+                ObjectRole::Obstacle => (obstacle_predicate(o.id), ApType::Obstacle),
+                _ => (goal_predicate(o.id), ApType::Reach),
+            };
+            (
+                name,
+                ApInfo {
+                    ap_type,
+                    object: Some(o.clone()),
+                },
+            )
+        })
+        .collect()
+}
+
 /// One record's task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PandaTask {
@@ -295,26 +316,7 @@ impl PandaTask {
 
     /// What each predicate refers to.
     pub fn aps(&self) -> ApTable {
-        self.scene
-            .objects
-            .iter()
-            .map(|o: &SceneObject| match o.role {
-                ObjectRole::Obstacle => (
-                    obstacle_predicate(o.id),
-                    ApInfo {
-                        ap_type: ApType::Obstacle,
-                        object: Some(o.clone()),
-                    },
-                ),
-                _ => (
-                    goal_predicate(o.id),
-                    ApInfo {
-                        ap_type: ApType::Reach,
-                        object: Some(o.clone()),
-                    },
-                ),
-            })
-            .collect()
+        panda_aps(&self.scene.objects)
     }
 
     /// The task graph the model reads.
