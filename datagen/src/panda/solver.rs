@@ -312,21 +312,6 @@ impl PandaSolver {
         let q = self.rollout(u);
         let rho = self.exact_robustness(task, &q);
         if rho.is_nan() || rho <= 0.0 {
-            if std::env::var_os("VTLA_DEBUG_SOLVER").is_some() {
-                fn parts(f: &Formula) -> Vec<&Formula> {
-                    match f {
-                        Formula::And { args } => args.iter().flat_map(parts).collect(),
-                        other => vec![other],
-                    }
-                }
-                for a in parts(&task.formula) {
-                    let sub = PandaTask {
-                        formula: a.clone(),
-                        ..task.clone()
-                    };
-                    eprintln!("    {:+.4}  {}", self.exact_robustness(&sub, &q), a);
-                }
-            }
             return Err(Rejection::Robustness(rho));
         }
         self.chain
@@ -875,9 +860,7 @@ impl PandaSolver {
                                 } else {
                                     why.kind().to_owned()
                                 };
-                                if std::env::var_os("VTLA_DEBUG_SOLVER").is_some() {
-                                    eprintln!("it {it}: {why:?}");
-                                }
+                                tracing::trace!(iteration = it, ?why, "candidate rejected");
                                 *report.rejections.entry(key).or_insert(0) += 1;
                             }
                             Err(_) => {}
