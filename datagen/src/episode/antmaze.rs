@@ -6,14 +6,14 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use foxglove::messages::{CompressedImage, FrameTransforms, Log, SceneEntityDeletion, SceneUpdate};
+use foxglove::messages::{CompressedImage, FrameTransforms, SceneEntityDeletion, SceneUpdate};
 use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use sha2::{Digest, Sha256};
 use vtla::camera::{ImageProjection, TokenGrid};
 use vtla::episode::format::{
     DemoMsg, Domain, FORMAT_VERSION, NdArray, RecordMsg, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
-    TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TASK, TOPIC_TF, TokenMsg, ViewMsg,
-    WORLD_FRAME, image_topic, split_of,
+    TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME,
+    image_topic, split_of,
 };
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::Pose;
@@ -275,23 +275,7 @@ impl AntEpisodes {
                 ("goal_cell".to_owned(), serde_json::json!(rec.goal_cell)),
             ]),
         };
-        w.json(TOPIC_RECORD, "record", t0, &record)?;
-        w.proto(
-            TOPIC_TASK,
-            "log",
-            t0,
-            &Log {
-                timestamp: Some(fox::stamp(t0)),
-                level: foxglove::messages::log::Level::Info as i32,
-                message: format!(
-                    "record {} | family {} ({}) | formula {} | {}",
-                    rec.index, record.family, rec.family_code, record.formula_id, rec.formula
-                ),
-                name: "vtla".into(),
-                file: String::new(),
-                line: 0,
-            },
-        )?;
+        fox::write_record_header(w, t0, &record)?;
         for (k, d) in rec.demos.iter().enumerate() {
             w.json(
                 TOPIC_DEMO,

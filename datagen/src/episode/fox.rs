@@ -224,3 +224,30 @@ pub fn add_visual(e: &mut SceneEntity, v: &Visual, fallback: [f32; 4]) {
         _ => {}
     }
 }
+
+/// Writes a record's `/vtla/record` message and its one-line `/vtla/task` log
+/// (record, family, formula id and text) at `t0`.
+pub fn write_record_header(
+    w: &mut super::writer::EpisodeWriter,
+    t0: u64,
+    record: &vtla::episode::format::RecordMsg,
+) -> super::error::Result<()> {
+    use vtla::episode::format::{TOPIC_RECORD, TOPIC_TASK};
+    w.json(TOPIC_RECORD, "record", t0, record)?;
+    w.proto(
+        TOPIC_TASK,
+        "log",
+        t0,
+        &foxglove::messages::Log {
+            timestamp: Some(stamp(t0)),
+            level: foxglove::messages::log::Level::Info as i32,
+            message: format!(
+                "record {} | family {} ({}) | formula {} | {}",
+                record.index, record.family, record.family_code, record.formula_id, record.formula
+            ),
+            name: "vtla".into(),
+            file: String::new(),
+            line: 0,
+        },
+    )
+}

@@ -6,15 +6,15 @@ use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use foxglove::messages::{
-    CameraCalibration as FoxCalibration, CompressedImage, FrameTransforms, Log,
-    SceneEntityDeletion, SceneUpdate,
+    CameraCalibration as FoxCalibration, CompressedImage, FrameTransforms, SceneEntityDeletion,
+    SceneUpdate,
 };
 use nalgebra::Vector3;
 use vtla::camera::{ImageProjection, PandaView, TokenGrid};
 use vtla::episode::format::{
     DemoMsg, Domain, FORMAT_VERSION, GraphMsg, NdArray, RecordMsg, RobustnessMsg, TOPIC_DEMO,
-    TOPIC_RECORD, TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TASK, TOPIC_TF, TokenMsg,
-    ViewMsg, WORLD_FRAME, calibration_topic, camera_frame, image_topic, split_of,
+    TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME,
+    calibration_topic, camera_frame, image_topic, split_of,
 };
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::{Chain, PANDA_Q0, Pose, Robot, panda_base};
@@ -228,23 +228,7 @@ impl PandaEpisodes {
             demos: rec.demos.len() as u32,
             extra: BTreeMap::new(),
         };
-        w.json(TOPIC_RECORD, "record", t0, &record)?;
-        w.proto(
-            TOPIC_TASK,
-            "log",
-            t0,
-            &Log {
-                timestamp: Some(fox::stamp(t0)),
-                level: foxglove::messages::log::Level::Info as i32,
-                message: format!(
-                    "record {} | family {} ({}) | formula {} | {}",
-                    rec.index, record.family, rec.family_code, rec.formula_id, rec.formula
-                ),
-                name: "vtla".into(),
-                file: String::new(),
-                line: 0,
-            },
-        )?;
+        fox::write_record_header(w, t0, &record)?;
         for (k, d) in rec.demos.iter().enumerate() {
             let msg = DemoMsg {
                 format_version: FORMAT_VERSION,
