@@ -11,13 +11,12 @@ use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use sha2::{Digest, Sha256};
 use vtla::camera::{ImageProjection, TokenGrid};
 use vtla::episode::format::{
-    DemoMsg, Domain, FORMAT_VERSION, NdArray, RecordMsg, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
-    TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME,
-    image_topic, split_of,
+    DemoMsg, Domain, FORMAT_VERSION, NdArray, RecordMsg, TOPIC_DEMO, TOPIC_RECORD, TOPIC_ROBOT,
+    TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME, image_topic, split_of,
 };
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::Pose;
-use vtla::stl::{ApInfo, ApTable, ApType, Formula, Monitor, TaskGraph};
+use vtla::stl::{ApInfo, ApTable, ApType, Formula, TaskGraph};
 
 use super::error::{EpisodeWriteError, Result};
 use super::fox;
@@ -374,19 +373,8 @@ impl AntEpisodes {
             )?;
         }
         if let Some(d) = rec.demos.first() {
-            let m = Monitor::<f64>::new(&formula);
             let xy = &d.xy[..d.xy.len().min(LAST_STEP as usize + 1)];
-            if let Ok(trace) = m.trace_from_columns(&columns(&rec.objects, xy)) {
-                for (t, rho) in m.robustness_trace(&trace).into_iter().enumerate() {
-                    let ns = t0 + t as u64 * STEP_NS;
-                    w.json(
-                        TOPIC_ROBUSTNESS,
-                        "robustness",
-                        ns,
-                        &RobustnessMsg::new(rec.index, t as u32, rho),
-                    )?;
-                }
-            }
+            fox::write_robustness(w, t0, rec.index, &formula, &columns(&rec.objects, xy))?;
         }
         w.add_record(rec.index);
         times.write = t_write.elapsed();

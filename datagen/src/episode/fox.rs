@@ -251,3 +251,30 @@ pub fn write_record_header(
         },
     )
 }
+
+/// Writes the per-step exact robustness of `trace` under `formula` on
+/// `/vtla/robustness`, one message per step from `t0` (nothing when the
+/// trace does not fit the formula).
+pub fn write_robustness(
+    w: &mut super::writer::EpisodeWriter,
+    t0: u64,
+    index: u64,
+    formula: &vtla::stl::Formula,
+    columns: &std::collections::BTreeMap<String, Vec<f64>>,
+) -> super::error::Result<()> {
+    use vtla::episode::format::{RobustnessMsg, TOPIC_ROBUSTNESS};
+    let m = vtla::stl::Monitor::<f64>::new(formula);
+    let Ok(trace) = m.trace_from_columns(columns) else {
+        return Ok(());
+    };
+    for (t, rho) in m.robustness_trace(&trace).into_iter().enumerate() {
+        let ns = t0 + t as u64 * super::STEP_NS;
+        w.json(
+            TOPIC_ROBUSTNESS,
+            "robustness",
+            ns,
+            &RobustnessMsg::new(index, t as u32, rho),
+        )?;
+    }
+    Ok(())
+}

@@ -12,15 +12,15 @@ use foxglove::messages::{
 use nalgebra::Vector3;
 use vtla::camera::{ImageProjection, PandaView, TokenGrid};
 use vtla::episode::format::{
-    DemoMsg, Domain, FORMAT_VERSION, GraphMsg, NdArray, RecordMsg, RobustnessMsg, TOPIC_DEMO,
-    TOPIC_ROBOT, TOPIC_ROBUSTNESS, TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME,
-    calibration_topic, camera_frame, image_topic, split_of,
+    DemoMsg, Domain, FORMAT_VERSION, GraphMsg, NdArray, RecordMsg, TOPIC_DEMO, TOPIC_ROBOT,
+    TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME, calibration_topic, camera_frame,
+    image_topic, split_of,
 };
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::{Chain, PANDA_Q0, Pose, Robot, panda_base};
 use vtla::scene::{ObjectRole, Shape};
+use vtla::stl::TaskGraph;
 use vtla::stl::predicate::{PandaGoal, panda_obstacle};
-use vtla::stl::{Monitor, TaskGraph};
 
 use super::error::Result;
 use super::fox;
@@ -415,18 +415,7 @@ impl PandaEpisodes {
 
         // Per-step exact robustness of demonstration 0.
         if !rec.demos.is_empty() {
-            let m = Monitor::<f64>::new(&rec.formula_json);
-            if let Ok(trace) = m.trace_from_columns(&cols) {
-                for (t, rho) in m.robustness_trace(&trace).into_iter().enumerate() {
-                    let ns = t0 + t as u64 * STEP_NS;
-                    w.json(
-                        TOPIC_ROBUSTNESS,
-                        "robustness",
-                        ns,
-                        &RobustnessMsg::new(rec.index, t as u32, rho),
-                    )?;
-                }
-            }
+            fox::write_robustness(w, t0, rec.index, &rec.formula_json, &cols)?;
         }
         w.add_record(rec.index);
         times.write = t_write.elapsed();

@@ -110,33 +110,15 @@ impl Channels {
             }
             Ok(())
         };
-        add(
-            w,
-            "record",
-            Some(foxglove::Schema::new(
-                "vtla.Record",
-                "jsonschema",
-                RECORD_SCHEMA.as_bytes().to_vec(),
-            )),
-        )?;
-        add(
-            w,
-            "demo",
-            Some(foxglove::Schema::new(
-                "vtla.Demonstration",
-                "jsonschema",
-                DEMO_SCHEMA.as_bytes().to_vec(),
-            )),
-        )?;
-        add(
-            w,
-            "robustness",
-            Some(foxglove::Schema::new(
-                "vtla.Robustness",
-                "jsonschema",
-                ROBUSTNESS_SCHEMA.as_bytes().to_vec(),
-            )),
-        )?;
+        // Our versioned JSON schemas, then Foxglove's well-known protobuf ones.
+        for (key, name, schema) in [
+            ("record", "vtla.Record", RECORD_SCHEMA),
+            ("demo", "vtla.Demonstration", DEMO_SCHEMA),
+            ("robustness", "vtla.Robustness", ROBUSTNESS_SCHEMA),
+        ] {
+            let s = foxglove::Schema::new(name, "jsonschema", schema.as_bytes().to_vec());
+            add(w, key, Some(s))?;
+        }
         add(
             w,
             "image",
