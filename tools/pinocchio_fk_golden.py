@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Golden forward kinematics for tests/robot_fk.rs, computed with pinocchio.
+"""Golden forward kinematics for tests/it/robot_fk.rs, computed with pinocchio.
 
 Setup (once):   pip install pin example-robot-data numpy
 Run from the repository root:

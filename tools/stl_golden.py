@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Golden STL robustness vectors for tests/stl_golden.rs, from two third-party monitors.
+"""Golden STL robustness vectors for tests/it/stl_golden.rs, from two third-party monitors.
 
 Setup (once):   pip install stljax rtamt jax numpy
                 (checked with stljax 1.1.3, rtamt 0.4.10, jax 0.10.2, numpy 2.4)

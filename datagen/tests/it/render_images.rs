@@ -3,7 +3,7 @@
 //! Goldens live in `datagen/tests/data/render/`. Regenerate them after an
 //! intended change of the renderer, cameras, palette or robot model with
 //! `tools/update-render-goldens` (which runs
-//! `UPDATE_GOLDENS=1 cargo test -p vtla-datagen --test render_images`), look
+//! `UPDATE_GOLDENS=1 cargo test -p vtla-datagen --test it render_images`), look
 //! at the new PNGs, and commit them.
 
 use std::path::{Path, PathBuf};

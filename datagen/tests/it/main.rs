@@ -1,0 +1,22 @@
+//! Integration tests of `vtla-datagen`.
+//!
+//! All integration tests of this crate live in this one test binary (one module a
+//! file): a single binary links the heavy dependencies once, which keeps a clean
+//! build small and quick to link. Run one module with e.g.
+//! `cargo nextest run -p <crate> -E 'test(/^render_images::/)'` or `cargo test --test it render_images`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod antmaze_astar;
+mod antmaze_determinism;
+mod antmaze_follower;
+mod antmaze_observation;
+mod antmaze_tasks;
+mod dataset_resume;
+mod episode_python;
+mod episode_roundtrip;
+mod panda_solver;
+mod panda_tasks;
+mod render_images;
+mod render_projection;
+mod robot_cli;
