@@ -15,24 +15,97 @@ fn main() {
     let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
     let solver = PandaSolver::new().unwrap();
     let skeleton = Skeleton::panda_q0().unwrap();
-    let cfg = SolverConfig::default();
+    // CFG="restarts = 30" overrides solver options (TOML).
+    let cfg: SolverConfig = toml::from_str(&std::env::var("CFG").unwrap_or_default()).unwrap();
+    let records: Option<Vec<u64>> = std::env::var("RECORDS")
+        .ok()
+        .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect());
     let only: Option<u64> = std::env::var("RECORD").ok().and_then(|s| s.parse().ok());
     let results: Vec<(usize, bool, f64, String)> = (0..n)
         .into_par_iter()
         .filter(|i| only.is_none_or(|o| o == *i))
+        .filter(|i| records.as_ref().is_none_or(|r| r.contains(i)))
         .map(|i| {
             let mut rng = record_rng(seed, i);
             let task =
                 PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
             let t0 = Instant::now();
             let rep = solver.solve(&task, &cfg, &mut rng);
-            let line = format!(
+            let mut line = format!(
                 "{i:3} demos {} iters {:4} {:?} {}",
                 rep.demos.len(),
                 rep.iterations,
                 rep.rejections,
                 task.text()
             );
+            if only.is_some() {
+                // Scene: each target's reach point against every obstacle zone.
+                for o in &task.scene.objects {
+                    line += &format!(
+                        "\n    {:?} O{} c {:.3?} size {:.3}",
+                        o.role, o.id, o.centre, o.size
+                    );
+                    if o.role != vtla::scene::ObjectRole::Obstacle {
+                        let p = nalgebra::Vector3::new(o.centre[0], o.centre[1], o.centre[2] + 0.1);
+                        for b in task.scene.obstacles() {
+                            let h = vtla::stl::predicate::panda_obstacle(
+                                &p,
+                                &nalgebra::Vector3::from(b.centre),
+                                b.size,
+                            )
+                            .0;
+                            if h > -0.1 {
+                                line += &format!(" | zone O{} {h:+.3}", b.id);
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some(u) = &rep.closest {
+                let (rows, verdict) = solver.explain(&task, u);
+                if only.is_some() {
+                    let robot = vtla::robot::Robot::panda().unwrap();
+                    let chain = robot.panda_arm_chain().unwrap();
+                    let base = vtla::robot::panda_base();
+                    let (l7, l8) = (
+                        chain.link_index("panda_link7").unwrap(),
+                        chain.link_index("panda_link8").unwrap(),
+                    );
+                    let q = solver.rollout(u);
+                    for o in task
+                        .scene
+                        .objects
+                        .iter()
+                        .filter(|o| o.role != vtla::scene::ObjectRole::Obstacle)
+                    {
+                        let g = vtla::stl::predicate::PandaGoal {
+                            centre: nalgebra::Vector3::from(o.centre),
+                            half_size: o.size,
+                        };
+                        let mut best = (f64::NEG_INFINITY, 0, 0.0, 0.0);
+                        for (t, qt) in q.iter().enumerate() {
+                            let f = chain.fk(qt).unwrap();
+                            let p8 = (base * f[l8]).translation.vector;
+                            let p7 = (base * f[l7]).translation.vector;
+                            let (r, d) = (
+                                g.reach(&p8).value,
+                                vtla::stl::predicate::PandaGoal::down(&p8, &p7).value,
+                            );
+                            if r.min(d) > best.0 {
+                                best = (r.min(d), t, r, d);
+                            }
+                        }
+                        line += &format!(
+                            "\n    O{}: best goal {:+.4} at t={} (reach {:+.4}, down {:+.4})",
+                            o.id, best.0, best.1, best.2, best.3
+                        );
+                    }
+                }
+                line += &format!("\n    closest: {verdict}");
+                for (text, rho) in rows {
+                    line += &format!("\n    {rho:+.4}  {text}");
+                }
+            }
             (
                 task.family.code() as usize,
                 !rep.demos.is_empty(),

@@ -25,7 +25,8 @@ pub struct RecordTally {
 }
 
 /// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"records",
-/// "solved"}, ...}, "failures": {reason: count}, "seconds_per_record"}`.
+/// "solved"}, ...}, "failures": {reason: count}, "seconds_per_record",
+/// "median_record_seconds"}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Records generated.
@@ -38,8 +39,14 @@ pub struct Summary {
     pub per_family: BTreeMap<String, FamilyCounts>,
     /// Failure reasons of unsolved records.
     pub failures: BTreeMap<String, u64>,
-    /// Wall-clock seconds per record (the only non-deterministic field).
+    /// Wall-clock seconds of the whole run per record, all threads together
+    /// (non-deterministic, like the next field).
     pub seconds_per_record: f64,
+    /// Median over records of the seconds one worker thread (one core) spent
+    /// sampling and solving the record, rendering and writing excluded; 0
+    /// when not measured.
+    #[serde(default)]
+    pub median_record_seconds: f64,
 }
 
 impl Summary {
@@ -78,6 +85,42 @@ impl Summary {
             } else {
                 0.0
             },
+            median_record_seconds: 0.0,
         }
+    }
+
+    /// Sets [`Summary::median_record_seconds`] from per-record timings.
+    pub fn with_record_seconds(mut self, mut seconds: Vec<f64>) -> Summary {
+        seconds.sort_by(f64::total_cmp);
+        let n = seconds.len();
+        self.median_record_seconds = match n {
+            0 => 0.0,
+            _ if n % 2 == 1 => seconds[n / 2],
+            _ => 0.5 * (seconds[n / 2 - 1] + seconds[n / 2]),
+        };
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        let s = Summary::new(std::iter::empty(), 4, 0.0);
+        assert_eq!(
+            s.clone()
+                .with_record_seconds(vec![3.0, 1.0, 2.0])
+                .median_record_seconds,
+            2.0
+        );
+        assert_eq!(
+            s.clone()
+                .with_record_seconds(vec![4.0, 1.0, 2.0, 3.0])
+                .median_record_seconds,
+            2.5
+        );
+        assert_eq!(s.with_record_seconds(Vec::new()).median_record_seconds, 0.0);
     }
 }

@@ -249,6 +249,10 @@ pub struct FileTiming {
     pub render_s: f64,
     /// Seconds building and writing messages.
     pub write_s: f64,
+    /// Seconds each record took on its worker thread (sampling and solving),
+    /// in record order.
+    #[serde(default)]
+    pub record_s: Vec<f64>,
 }
 
 /// Progress events for the binary's bar.
@@ -363,10 +367,17 @@ pub fn generate(
                     .clone()
                     .into_par_iter()
                     .map(|i| {
+                        let t = Instant::now();
                         let o = panda::generate_record(solver, skeleton, &cfg.panda, cfg.seed, i);
                         progress(Progress::Record {
                             solved: o.record.is_some(),
                         });
+                        (o, t.elapsed().as_secs_f64())
+                    })
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .map(|(o, s)| {
+                        timing.record_s.push(s);
                         o
                     })
                     .collect();
@@ -420,10 +431,17 @@ pub fn generate(
                     .clone()
                     .into_par_iter()
                     .map(|i| {
+                        let t = Instant::now();
                         let o = antmaze::generate_record(maze_ref, &gcfg, i);
                         progress(Progress::Record {
                             solved: o.record.is_some(),
                         });
+                        (o, t.elapsed().as_secs_f64())
+                    })
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .map(|(o, s)| {
+                        timing.record_s.push(s);
                         o
                     })
                     .collect();
@@ -535,12 +553,14 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
     let mut entries = Vec::new();
     let mut tallies = Vec::new();
     let mut seconds = 0.0;
+    let mut record_s = Vec::new();
     for &k in &files {
         let side = read_sidecar(dir, k)?;
         entries.extend(side.entries);
         tallies.extend(side.tallies);
         if let Ok(t) = read_json::<FileTiming>(&dir.join(timing_name(k))) {
             seconds += t.generate_s + t.render_s + t.write_s;
+            record_s.extend(t.record_s);
         }
     }
     let index = DatasetIndex {
@@ -560,7 +580,8 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
         }),
         4,
         seconds,
-    );
+    )
+    .with_record_seconds(record_s);
     write_file(&dir.join("summary.json"), &json_bytes(&summary)?, true)?;
     tracing::info!(
         records = summary.records,

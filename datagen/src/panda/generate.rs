@@ -115,19 +115,22 @@ pub fn generate(
     let solver = PandaSolver::new()?;
     let skeleton = Skeleton::panda_q0()?;
     let t0 = Instant::now();
-    let outcomes: Vec<PandaOutcome> = (0..records)
+    let outcomes: Vec<(PandaOutcome, f64)> = (0..records)
         .into_par_iter()
         .map(|i| {
+            let t = Instant::now();
             let o = generate_record(&solver, &skeleton, cfg, seed, i);
             progress(o.record.is_some());
-            o
+            (o, t.elapsed().as_secs_f64())
         })
         .collect();
+    let (outcomes, record_s): (Vec<PandaOutcome>, Vec<f64>) = outcomes.into_iter().unzip();
     let tallies = outcomes.iter().map(|o| RecordTally {
         family: o.family.map_or(u8::MAX, Family::code),
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
         failure: o.failure.clone(),
     });
-    let summary = Summary::new(tallies, 4, t0.elapsed().as_secs_f64());
+    let summary =
+        Summary::new(tallies, 4, t0.elapsed().as_secs_f64()).with_record_seconds(record_s);
     Ok((outcomes, summary))
 }

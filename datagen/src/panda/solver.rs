@@ -29,8 +29,20 @@
 //! `eps = 1e-2`: controls whose gradient is tiny then stay put instead of
 //! taking full-size steps that would spoil a warm start.
 //!
-//! Tuned on 200 records (seed 3): 189 solved (94.5%); per family 46/47,
-//! 48/54, 58/61, 37/38.
+//! Warm starts draw one of up to four gripper-down IK postures per target
+//! (found from `q0` and from perturbations of it), and a hop whose straight
+//! joint-space move would carry the flange through an obstacle's predicate
+//! zone is sent round it through a via point outside the zone. During the
+//! optimisation each candidate adapts its own penalties at every check: a
+//! contact doubles its collision weight (and widens its margin), a near miss
+//! (exact robustness in `(-0.02, 0]`) doubles its smooth-robustness
+//! temperature, so the objective tracks the exact robustness it is judged by.
+//!
+//! Measured on 200 records per seed (release build): seed 0 189 solved
+//! (94.5%), seed 1 190 (95%), seed 3 188 (94%); every family >= 88%. Most
+//! of the failures have a required target right under a floating obstacle
+//! (the gripper-down hand cannot reach it without touching the sphere) or
+//! two windows too close in time for the 1 rad/s joint-speed limit.
 
 // Index loops over the seven joints and the 65 states read clearer than zips.
 #![allow(clippy::needless_range_loop)]
@@ -57,7 +69,7 @@ pub const DT: f64 = 0.05;
 const DOF: usize = 7;
 
 /// Options of [`PandaSolver::solve`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverConfig {
     /// Candidates optimised together per round (default: 16).
@@ -94,6 +106,9 @@ pub struct SolverConfig {
     pub w_limits: f64,
     /// Weight of the control smoothness term (default: 0.2).
     pub w_smooth: f64,
+    /// Joint speed of the warm start's moves, rad/s (default: 0.97; below
+    /// the 1 rad/s limit so `tanh` is not saturated where it starts).
+    pub warm_speed: f64,
 }
 
 impl Default for SolverConfig {
@@ -114,6 +129,7 @@ impl Default for SolverConfig {
             zone_margin: 0.005,
             w_limits: 10.0,
             w_smooth: 0.2,
+            warm_speed: 0.97,
         }
     }
 }
@@ -143,6 +159,10 @@ pub struct SolveReport {
     pub rounds: usize,
     /// Why the candidates of the last round were rejected at their last check.
     pub rejections: BTreeMap<String, u64>,
+    /// When nothing verified: the controls of the last round's candidate with
+    /// the highest exact robustness, for diagnosis (see [`PandaSolver::explain`]).
+    #[serde(skip)]
+    pub closest: Option<Vec<[f64; DOF]>>,
 }
 
 /// Why a trajectory failed verification.
@@ -189,14 +209,30 @@ pub struct PandaSolver {
     q0: [f64; DOF],
 }
 
+/// A candidate's collision weight grows at most to this multiple of the
+/// configured one.
+const COLLISION_BOOST_CAP: f64 = 32.0;
+
+/// Temperatures of the smooth robustness: `tau * 2^level`, level < this.
+const SHARPNESS_LEVELS: usize = 5;
+
+/// Exact robustness above `-NEAR_MISS` counts as a near miss.
+const NEAR_MISS: f64 = 0.02;
+
 /// How far above a target the optional via point of a hop is (m).
 const VIA_LIFT: f64 = 0.15;
 
-/// IK solutions per scene object: at the reach-ball centre and above it.
+/// IK solutions per scene object, at the reach-ball centre and above it;
+/// the first of each list is the one found from `q0`.
 struct Waypoints {
-    at: Vec<Option<[f64; DOF]>>,
-    above: Vec<Option<[f64; DOF]>>,
+    at: Vec<Vec<[f64; DOF]>>,
+    above: Vec<Vec<[f64; DOF]>>,
 }
+
+/// IK seeds per waypoint: `q0` and this many minus one perturbations.
+const IK_VARIANTS: usize = 4;
+/// Half-width of the uniform perturbation of the IK seeds (rad).
+const IK_SEED_JITTER: f64 = 0.6;
 
 /// One planned visit of a target.
 #[derive(Clone, Copy, Debug)]
@@ -222,6 +258,14 @@ struct Candidate {
     v: Vec<f64>,
     frozen: bool,
     smooth_rho: f64,
+    /// This candidate's collision weight and margin: raised each time a
+    /// check finds its only fault to be a contact (an adaptive penalty).
+    w_collision: f64,
+    collision_margin: f64,
+    /// This candidate's smooth-robustness temperature level (`tau * 2^level`):
+    /// raised each time a check finds it a near miss, so the smooth
+    /// objective tracks the exact robustness it is judged by.
+    sharpness: usize,
 }
 
 impl PandaSolver {
@@ -339,6 +383,36 @@ impl PandaSolver {
         })
     }
 
+    /// Exact robustness of each top-level conjunct of the task formula on the
+    /// controls `u`, with its text, and the verification verdict: what a
+    /// failed solve was missing.
+    pub fn explain(&self, task: &PandaTask, u: &[[f64; DOF]]) -> (Vec<(String, f64)>, String) {
+        let q = self.rollout(u);
+        fn flatten(f: &Formula, out: &mut Vec<Formula>) {
+            match f {
+                Formula::And { args } => args.iter().for_each(|a| flatten(a, out)),
+                f => out.push(f.clone()),
+            }
+        }
+        let mut parts = Vec::new();
+        flatten(&task.formula, &mut parts);
+        let rows = parts
+            .into_iter()
+            .map(|f| {
+                let sub = PandaTask {
+                    formula: f,
+                    ..task.clone()
+                };
+                (sub.text(), self.exact_robustness(&sub, &q))
+            })
+            .collect();
+        let verdict = match self.verify(task, u) {
+            Ok(_) => "verified".to_owned(),
+            Err(why) => format!("{why:?}"),
+        };
+        (rows, verdict)
+    }
+
     /// Draws a plan from the formula: one [`Visit`] per goal to reach, with
     /// a step drawn in every F/U window (biased early, so later visits have
     /// time), one branch of every OR, and the stay of a G around a goal. A
@@ -428,9 +502,9 @@ impl PandaSolver {
         &self,
         task: &PandaTask,
         waypoints: &Waypoints,
+        speed: f64,
         rng: &mut R,
     ) -> Vec<f64> {
-        const SPEED: f64 = 0.97;
         let targets: BTreeMap<String, usize> = task
             .scene
             .objects
@@ -438,6 +512,11 @@ impl PandaSolver {
             .enumerate()
             .filter(|(_, o)| o.role != ObjectRole::Obstacle)
             .map(|(i, o)| (goal_predicate(o.id), i))
+            .collect();
+        let obstacle_zones: Vec<(Vector3<f64>, f64)> = task
+            .scene
+            .obstacles()
+            .map(|o| (Vector3::from(o.centre), o.size))
             .collect();
         let mut visits = Vec::new();
         Self::plan(&task.formula, 0, None, &targets, rng, &mut visits);
@@ -471,16 +550,33 @@ impl PandaSolver {
         let (mut t_cur, mut q_cur) = (0usize, self.q0);
         let travel = |a: &[f64; DOF], b: &[f64; DOF]| {
             let far = (0..DOF).map(|k| (b[k] - a[k]).abs()).fold(0.0, f64::max);
-            (far / (SPEED * DT)).ceil() as usize
+            (far / (speed * DT)).ceil() as usize
         };
         for &i in &order {
             let v = visits[i];
-            let Some(qk) = waypoints.at[v.target] else {
+            // Half of the visits use the posture found from q0, the others
+            // one of the alternatives.
+            let pick = |list: &Vec<[f64; DOF]>, rng: &mut R| match list.len() {
+                0 => None,
+                1 => Some(list[0]),
+                _ if rng.random_bool(0.5) => Some(list[0]),
+                n => Some(list[rng.random_range(1..n)]),
+            };
+            let Some(qk) = pick(&waypoints.at[v.target], rng) else {
                 continue;
             };
             // Half of the hops come down onto the target from above it, which
             // clears obstacles on the table between two targets.
-            let via = waypoints.above[v.target].filter(|_| rng.random_bool(0.5));
+            let mut via = if rng.random_bool(0.5) {
+                pick(&waypoints.above[v.target], rng)
+            } else {
+                None
+            };
+            // A straight joint-space hop whose flange path crosses an
+            // obstacle's predicate zone goes round it instead.
+            if via.is_none() {
+                via = self.detour(&q_cur, &qk, &obstacle_zones);
+            }
             let mut ready = t_cur + travel(&q_cur, &qk);
             if let Some(qv) = via {
                 let at_via = (t_cur + travel(&q_cur, &qv)).min(STEPS);
@@ -504,7 +600,7 @@ impl PandaSolver {
             let (target, arrive) = schedule.get(next).map_or((q, t), |s| (s.0, s.1));
             let steps_left = arrive.saturating_sub(t).max(1) as f64;
             for k in 0..DOF {
-                let u = ((target[k] - q[k]) / (steps_left * DT)).clamp(-SPEED, SPEED);
+                let u = ((target[k] - q[k]) / (steps_left * DT)).clamp(-speed, speed);
                 q[k] += u * DT;
                 raw.push(u.atanh());
             }
@@ -512,26 +608,96 @@ impl PandaSolver {
         raw
     }
 
-    /// Gripper-down IK solution of the flange at each target's reach-ball
-    /// centre (`None` for obstacles and unreachable targets).
-    fn waypoints(&self, task: &PandaTask) -> Waypoints {
+    /// A via configuration that takes the flange round the obstacle zone
+    /// which the straight joint-space move `from -> to` crosses deepest, or
+    /// `None` when the move stays clear (or no gripper-down IK reaches the
+    /// detour point). The detour point lies `DETOUR_CLEARANCE` outside the
+    /// zone (`sqrt(3) r` around the centre), on the side of the crossing,
+    /// tilted upwards so it never dives towards the table.
+    fn detour(
+        &self,
+        from: &[f64; DOF],
+        to: &[f64; DOF],
+        zones: &[(Vector3<f64>, f64)],
+    ) -> Option<[f64; DOF]> {
+        const SAMPLES: usize = 12;
+        const DETOUR_CLEARANCE: f64 = 0.04;
+        if zones.is_empty() {
+            return None;
+        }
+        let mut frames = vec![Pose::identity(); self.chain.num_links()];
+        // Deepest crossing: (zone value, flange, obstacle, configuration).
+        let mut worst: Option<(f64, Vector3<f64>, usize, [f64; DOF])> = None;
+        for i in 1..SAMPLES {
+            let s = i as f64 / SAMPLES as f64;
+            let q: [f64; DOF] = std::array::from_fn(|k| from[k] + s * (to[k] - from[k]));
+            self.chain.fk_into(&q, &mut frames).ok()?;
+            let flange = (self.base * frames[self.link8]).translation.vector;
+            for (j, (c, r)) in zones.iter().enumerate() {
+                let h = panda_obstacle(&flange, c, *r).0;
+                if h > 0.0 && worst.is_none_or(|w| h > w.0) {
+                    worst = Some((h, flange, j, q));
+                }
+            }
+        }
+        let (_, flange, j, seed) = worst?;
+        let (c, r) = zones[j];
+        let mut dir = flange - c;
+        dir.z = dir.z.max(0.5 * dir.norm());
+        let dir = dir.try_normalize(1e-9).unwrap_or_else(Vector3::z);
+        let point = c + dir * (3f64.sqrt() * r + DETOUR_CLEARANCE);
+        let ik = IkSolver::new(&self.chain, IkOptions::default());
+        let target = IkTarget {
+            link: self.link8,
+            tool_point: Point3::origin(),
+            position: self.base.inverse() * Point3::from(point),
+            orientation: OrientationGoal::gripper_down(),
+        };
+        let sol = ik.solve(&target, &seed).ok()?;
+        (sol.position_error < 0.02).then(|| std::array::from_fn(|k| sol.q[k]))
+    }
+
+    /// Gripper-down IK solutions of the flange at each target's reach-ball
+    /// centre and `VIA_LIFT` above it: the one found from `q0`, then up to
+    /// `IK_VARIANTS - 1` more from random perturbations of `q0` (other elbow
+    /// and wrist postures, which some obstacles above a target require).
+    fn waypoints<R: Rng + ?Sized>(&self, task: &PandaTask, rng: &mut R) -> Waypoints {
+        let seeds: Vec<[f64; DOF]> = (0..IK_VARIANTS)
+            .map(|i| {
+                std::array::from_fn(|k| {
+                    let jitter = if i == 0 || k == DOF - 1 {
+                        0.0
+                    } else {
+                        rng.random_range(-IK_SEED_JITTER..IK_SEED_JITTER)
+                    };
+                    self.q0[k] + jitter
+                })
+            })
+            .collect();
         Waypoints {
-            at: self.ik_waypoints(task, 0.0),
-            above: self.ik_waypoints(task, VIA_LIFT),
+            at: self.ik_waypoints(task, 0.0, &seeds),
+            above: self.ik_waypoints(task, VIA_LIFT, &seeds),
         }
     }
 
-    /// Gripper-down IK of the flange `lift` metres above each target's
-    /// reach-ball centre (`None` for obstacles and unreachable points).
-    fn ik_waypoints(&self, task: &PandaTask, lift: f64) -> Vec<Option<[f64; DOF]>> {
+    /// Distinct gripper-down IK solutions (one per seed at most) of the
+    /// flange `lift` metres above each target's reach-ball centre (empty for
+    /// obstacles and unreachable points).
+    fn ik_waypoints(
+        &self,
+        task: &PandaTask,
+        lift: f64,
+        seeds: &[[f64; DOF]],
+    ) -> Vec<Vec<[f64; DOF]>> {
         let ik = IkSolver::new(&self.chain, IkOptions::default());
         let inv = self.base.inverse();
         task.scene
             .objects
             .iter()
             .map(|o| {
+                let mut found: Vec<[f64; DOF]> = Vec::new();
                 if o.role == ObjectRole::Obstacle {
-                    return None;
+                    return found;
                 }
                 let world = Point3::new(
                     o.centre[0],
@@ -544,13 +710,27 @@ impl PandaSolver {
                     position: inv * world,
                     orientation: OrientationGoal::gripper_down(),
                 };
-                let sol = ik.solve(&target, &self.q0).ok()?;
-                // Joint 7 turns the hand about the flange axis, which moves
-                // neither the flange nor the link7 -> link8 direction: the goal
-                // does not depend on it, so the warm start leaves it at q0's.
-                (sol.position_error < 0.5 * o.size).then(|| {
-                    std::array::from_fn(|k| if k == DOF - 1 { self.q0[k] } else { sol.q[k] })
-                })
+                for seed in seeds {
+                    let Ok(sol) = ik.solve(&target, seed) else {
+                        continue;
+                    };
+                    if sol.position_error >= 0.5 * o.size {
+                        continue;
+                    }
+                    // Joint 7 turns the hand about the flange axis, which moves
+                    // neither the flange nor the link7 -> link8 direction: the
+                    // goal does not depend on it, so the warm start leaves it
+                    // at q0's.
+                    let q: [f64; DOF] =
+                        std::array::from_fn(|k| if k == DOF - 1 { self.q0[k] } else { sol.q[k] });
+                    let distinct = found
+                        .iter()
+                        .all(|f| (0..DOF).any(|k| (f[k] - q[k]).abs() > 0.1));
+                    if distinct {
+                        found.push(q);
+                    }
+                }
+                found
             })
             .collect()
     }
@@ -562,11 +742,12 @@ impl PandaSolver {
         raw: &[f64],
         problem: &Problem,
         cfg: &SolverConfig,
+        sharpness: usize,
         ws: &mut Scratch,
         grad_raw: &mut [f64],
     ) -> (f64, f64) {
         let Problem {
-            conjuncts,
+            monitors,
             signals,
             obstacles,
         } = problem;
@@ -697,26 +878,19 @@ impl PandaSolver {
                 }
             }
         }
-        // Smooth robustness hinge(s).
-        let mut rho = f64::INFINITY;
-        for (monitor, cols) in conjuncts {
-            let mut vals = Vec::with_capacity(cols.len() * n);
-            for &p in cols {
-                vals.extend_from_slice(&values[p * n..(p + 1) * n]);
-            }
-            let trace = Trace::new(n, vals).unwrap_or_else(|_| Trace::zeros(cols.len(), n));
-            let mut grad = Trace::zeros(cols.len(), n);
-            let r = monitor.gradient(&mut ws.smooth, &trace, &mut grad);
-            rho = rho.min(r);
-            if r < cfg.margin {
-                loss += cfg.margin - r;
-                for (local, &p) in cols.iter().enumerate() {
-                    for t in 1..n {
-                        let g = grad.column(local)[t];
-                        if g != 0.0 {
-                            for k in 0..DOF {
-                                dq[t][k] -= g * ws.dh[p * n + t][k];
-                            }
+        // Smooth robustness hinge, at this candidate's sharpness.
+        let monitor = &monitors[sharpness.min(monitors.len() - 1)];
+        let trace = Trace::new(n, values).unwrap_or_else(|_| Trace::zeros(np, n));
+        let mut grad = Trace::zeros(np, n);
+        let rho = monitor.gradient(&mut ws.smooth, &trace, &mut grad);
+        if rho < cfg.margin {
+            loss += cfg.margin - rho;
+            for p in 0..np {
+                for t in 1..n {
+                    let g = grad.column(p)[t];
+                    if g != 0.0 {
+                        for k in 0..DOF {
+                            dq[t][k] -= g * ws.dh[p * n + t][k];
                         }
                     }
                 }
@@ -752,11 +926,11 @@ impl PandaSolver {
         let expanded = expand_goals(&task.formula);
         let names = expanded.predicates();
         // One hinge on the whole formula (a hinge per top-level conjunct was
-        // tried and solved fewer records: the conjuncts then fight each other).
-        let conjuncts = vec![(
-            SmoothMonitor::new(&expanded, cfg.tau),
-            (0..names.len()).collect(),
-        )];
+        // tried and solved fewer records: the conjuncts then fight each other),
+        // at `SHARPNESS_LEVELS` temperatures `tau * 2^level`.
+        let monitors = (0..SHARPNESS_LEVELS)
+            .map(|level| SmoothMonitor::new(&expanded, cfg.tau * f64::from(1u32 << level)))
+            .collect();
         let mut by_name: BTreeMap<String, Signal> = BTreeMap::new();
         for o in &task.scene.objects {
             let c = Vector3::from(o.centre);
@@ -793,7 +967,7 @@ impl PandaSolver {
             .chain(std::iter::once((Obstacle::panda_table(), None)))
             .collect();
         Problem {
-            conjuncts,
+            monitors,
             signals,
             obstacles,
         }
@@ -807,7 +981,7 @@ impl PandaSolver {
         rng: &mut R,
     ) -> SolveReport {
         let problem = self.problem(task, cfg);
-        let waypoints = self.waypoints(task);
+        let waypoints = self.waypoints(task, rng);
         let mut report = SolveReport::default();
         let mut ws = Scratch::default();
         let mut grad = vec![0.0; STEPS * DOF];
@@ -820,12 +994,9 @@ impl PandaSolver {
             let mut starts: Vec<(f64, Vec<f64>)> = (0..cfg.candidates.max(1)
                 * cfg.plans_per_candidate.max(1))
                 .map(|_| {
-                    let raw = self.warm_start(task, &waypoints, rng);
-                    let u: Vec<[f64; DOF]> = raw
-                        .chunks(DOF)
-                        .map(|ch| std::array::from_fn(|k| ch[k].tanh()))
-                        .collect();
-                    (self.exact_robustness(task, &self.rollout(&u)), raw)
+                    let raw = self.warm_start(task, &waypoints, cfg.warm_speed, rng);
+                    let rho = self.exact_robustness(task, &self.rollout(&controls(&raw)));
+                    (rho, raw)
                 })
                 .collect();
             starts.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -838,18 +1009,28 @@ impl PandaSolver {
                     raw,
                     frozen: false,
                     smooth_rho: f64::NEG_INFINITY,
+                    w_collision: cfg.w_collision,
+                    collision_margin: cfg.collision_margin,
+                    sharpness: 0,
                 })
                 .collect();
             for it in 0..=cfg.iterations {
                 let check = it % cfg.check_every.max(1) == 0 || it == cfg.iterations;
                 if check {
                     for c in cands.iter_mut().filter(|c| !c.frozen) {
-                        let u: Vec<[f64; DOF]> = c
-                            .raw
-                            .chunks(DOF)
-                            .map(|ch| std::array::from_fn(|k| ch[k].tanh()))
-                            .collect();
-                        match self.verify(task, &u) {
+                        let verdict = self.verify(task, &controls(&c.raw));
+                        if let Err(Rejection::Collision(_)) = verdict
+                            && c.w_collision < cfg.w_collision * COLLISION_BOOST_CAP
+                        {
+                            c.w_collision *= 2.0;
+                            c.collision_margin += cfg.collision_margin;
+                        }
+                        if let Err(Rejection::Robustness(r)) = verdict
+                            && r > -NEAR_MISS
+                        {
+                            c.sharpness += 1;
+                        }
+                        match verdict {
                             Ok(demo) => {
                                 c.frozen = true;
                                 report.demos.push(demo);
@@ -876,7 +1057,19 @@ impl PandaSolver {
                 report.iterations += 1;
                 let step = (it + 1) as i32;
                 for c in cands.iter_mut().filter(|c| !c.frozen) {
-                    let (_, rho) = self.loss_and_grad(&c.raw, &problem, cfg, &mut ws, &mut grad);
+                    let ccfg = SolverConfig {
+                        w_collision: c.w_collision,
+                        collision_margin: c.collision_margin,
+                        ..*cfg
+                    };
+                    let (_, rho) = self.loss_and_grad(
+                        &c.raw,
+                        &problem,
+                        &ccfg,
+                        c.sharpness,
+                        &mut ws,
+                        &mut grad,
+                    );
                     c.smooth_rho = rho;
                     for i in 0..c.raw.len() {
                         c.m[i] = b1 * c.m[i] + (1.0 - b1) * grad[i];
@@ -893,9 +1086,24 @@ impl PandaSolver {
             if !report.demos.is_empty() {
                 break;
             }
+            report.closest = cands
+                .iter()
+                .map(|c| {
+                    let u = controls(&c.raw);
+                    (self.exact_robustness(task, &self.rollout(&u)), u)
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, u)| u);
         }
         report
     }
+}
+
+/// Controls `u = tanh(raw)` of a raw candidate.
+fn controls(raw: &[f64]) -> Vec<[f64; DOF]> {
+    raw.chunks(DOF)
+        .map(|ch| std::array::from_fn(|k| ch[k].tanh()))
+        .collect()
 }
 
 /// An obstacle with its bounding ball (`None`: the table top).
@@ -903,9 +1111,9 @@ type ObstacleBall = (Obstacle, Option<(Vector3<f64>, f64)>);
 
 /// What [`PandaSolver::loss_and_grad`] optimises for one task.
 struct Problem {
-    /// One smooth monitor per top-level conjunct, with the indices of its
-    /// predicates among `signals`.
-    conjuncts: Vec<(SmoothMonitor<f64>, Vec<usize>)>,
+    /// The smooth monitor of the expanded formula at each sharpness level
+    /// (its predicates are `signals`, in order).
+    monitors: Vec<SmoothMonitor<f64>>,
     signals: Vec<Signal>,
     obstacles: Vec<ObstacleBall>,
 }
@@ -996,14 +1204,14 @@ mod tests {
             let task =
                 PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
             let problem = solver.problem(&task, &cfg);
-            let waypoints = solver.waypoints(&task);
-            let mut raw = solver.warm_start(&task, &waypoints, &mut rng);
+            let waypoints = solver.waypoints(&task, &mut rng);
+            let mut raw = solver.warm_start(&task, &waypoints, cfg.warm_speed, &mut rng);
             for r in raw.iter_mut() {
                 *r += rng.random_range(-0.3..0.3);
             }
             let mut ws = Scratch::default();
             let mut grad = vec![0.0; raw.len()];
-            solver.loss_and_grad(&raw, &problem, &cfg, &mut ws, &mut grad);
+            solver.loss_and_grad(&raw, &problem, &cfg, 0, &mut ws, &mut grad);
             let mut scratch = vec![0.0; raw.len()];
             let h = 1e-6;
             for _ in 0..40 {
@@ -1013,10 +1221,10 @@ mod tests {
                 let mut minus = raw.clone();
                 minus[i] -= h;
                 let lp = solver
-                    .loss_and_grad(&plus, &problem, &cfg, &mut ws, &mut scratch)
+                    .loss_and_grad(&plus, &problem, &cfg, 0, &mut ws, &mut scratch)
                     .0;
                 let lm = solver
-                    .loss_and_grad(&minus, &problem, &cfg, &mut ws, &mut scratch)
+                    .loss_and_grad(&minus, &problem, &cfg, 0, &mut ws, &mut scratch)
                     .0;
                 let fd = (lp - lm) / (2.0 * h);
                 assert!(

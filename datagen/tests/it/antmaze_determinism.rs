@@ -21,6 +21,7 @@ fn run(threads: usize) -> (Vec<u8>, String) {
     )
     .unwrap();
     summary.seconds_per_record = 0.0;
+    summary.median_record_seconds = 0.0;
     (bytes, serde_json::to_string(&summary).unwrap())
 }
 
