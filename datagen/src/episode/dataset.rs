@@ -24,7 +24,7 @@ use vtla::palette::Palette;
 
 use super::antmaze::{AntEpisodes, formula_id};
 use super::error::{EpisodeWriteError, Result, io};
-use super::panda::{PandaEpisodes, serde_name};
+use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
 use crate::antmaze::{self, GenerateConfig, Maze};
 use crate::panda::{self, PandaConfig, PandaSolver, Skeleton};
@@ -343,7 +343,6 @@ pub fn generate(
             tracing::info!(file = %file_name(k), "kept complete file");
             continue;
         }
-        let t_gen = Instant::now();
         let mut tallies = Vec::new();
         let mut entries = Vec::new();
         let mut timing = FileTiming {
@@ -351,6 +350,13 @@ pub fn generate(
             ..FileTiming::default()
         };
         let mut w = EpisodeWriter::builder(cfg.domain).create(&path)?;
+        let file = FileRecords {
+            k,
+            window_ns: cfg.domain.window_ns(),
+            tallies: &mut tallies,
+            entries: &mut entries,
+            timing: &mut timing,
+        };
         match cfg.domain {
             Domain::Panda => {
                 if panda_state.is_none() {
@@ -363,52 +369,39 @@ pub fn generate(
                 let Some((solver, skeleton, episodes)) = panda_state.as_mut() else {
                     continue;
                 };
-                let outcomes: Vec<panda::PandaOutcome> = range
-                    .clone()
-                    .into_par_iter()
-                    .map(|i| {
-                        let t = Instant::now();
-                        let o = panda::generate_record(solver, skeleton, &cfg.panda, cfg.seed, i);
-                        progress(Progress::Record {
-                            solved: o.record.is_some(),
-                        });
-                        (o, t.elapsed().as_secs_f64())
-                    })
-                    .collect::<Vec<_>>()
-                    .into_iter()
-                    .map(|(o, s)| {
-                        timing.record_s.push(s);
-                        o
-                    })
-                    .collect();
-                timing.generate_s = t_gen.elapsed().as_secs_f64();
-                // The robot geometry goes at the start of the first written record.
-                if let Some(r) = outcomes.iter().find_map(|o| o.record.as_ref()) {
-                    episodes.write_robot(&mut w, r.index * cfg.domain.window_ns())?;
-                }
-                for o in &outcomes {
-                    tallies.push(TallyEntry {
+                let (solver, skeleton): (&PandaSolver, &Skeleton) = (solver, skeleton);
+                let outcomes = generate_timed(range.clone(), file.timing, progress, |i| {
+                    let o = panda::generate_record(solver, skeleton, &cfg.panda, cfg.seed, i);
+                    let solved = o.record.is_some();
+                    (o, solved)
+                });
+                file.write(
+                    &mut w,
+                    &outcomes,
+                    |o| TallyEntry {
                         index: o.index,
                         family: o.family.map_or(u8::MAX, panda::Family::code),
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.clone(),
-                    });
-                    if let Some(r) = &o.record {
-                        let t = episodes.write_record(&mut w, r, cfg.seed)?;
-                        timing.render_s += t.render.as_secs_f64();
-                        timing.write_s += t.write.as_secs_f64();
-                        entries.push(IndexEntry {
-                            record: r.index,
-                            file: file_name(k),
-                            start_ns: r.index * cfg.domain.window_ns(),
-                            end_ns: (r.index + 1) * cfg.domain.window_ns(),
+                    },
+                    |o| {
+                        o.record.as_ref().map(|r| Written {
+                            index: r.index,
                             formula_id: r.formula_id.clone(),
                             family: u32::from(r.family_code),
-                            split: split_of(&r.formula_id).to_owned(),
                             demos: r.demos.len() as u32,
-                        });
-                    }
-                }
+                        })
+                    },
+                    |w, o, robot_ns| {
+                        let Some(r) = &o.record else {
+                            return Ok(StageTimes::default());
+                        };
+                        if let Some(ns) = robot_ns {
+                            episodes.write_robot(w, ns)?;
+                        }
+                        episodes.write_record(w, r, cfg.seed)
+                    },
+                )?;
             }
             Domain::Antmaze => {
                 if ant_state.is_none() {
@@ -426,54 +419,39 @@ pub fn generate(
                     demos_per_record: cfg.antmaze.demos_per_record,
                     ..GenerateConfig::default()
                 };
-                let maze_ref: &Maze = maze;
-                let outcomes: Vec<antmaze::Outcome> = range
-                    .clone()
-                    .into_par_iter()
-                    .map(|i| {
-                        let t = Instant::now();
-                        let o = antmaze::generate_record(maze_ref, &gcfg, i);
-                        progress(Progress::Record {
-                            solved: o.record.is_some(),
-                        });
-                        (o, t.elapsed().as_secs_f64())
-                    })
-                    .collect::<Vec<_>>()
-                    .into_iter()
-                    .map(|(o, s)| {
-                        timing.record_s.push(s);
-                        o
-                    })
-                    .collect();
-                timing.generate_s = t_gen.elapsed().as_secs_f64();
-                // The robot geometry goes at the start of the first written record.
-                if let Some(r) = outcomes.iter().find_map(|o| o.record.as_ref()) {
-                    episodes.write_robot(&mut w, r.index * cfg.domain.window_ns())?;
-                }
-                for o in &outcomes {
-                    tallies.push(TallyEntry {
+                let maze: &Maze = maze;
+                let outcomes = generate_timed(range.clone(), file.timing, progress, |i| {
+                    let o = antmaze::generate_record(maze, &gcfg, i);
+                    let solved = o.record.is_some();
+                    (o, solved)
+                });
+                file.write(
+                    &mut w,
+                    &outcomes,
+                    |o| TallyEntry {
                         index: o.index,
                         family: o.family.code() as u8,
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(failure_name),
-                    });
-                    if let Some(r) = &o.record {
-                        let t = episodes.write_record(&mut w, r)?;
-                        timing.render_s += t.render.as_secs_f64();
-                        timing.write_s += t.write.as_secs_f64();
-                        let fid = formula_id(&r.formula);
-                        entries.push(IndexEntry {
-                            record: r.index,
-                            file: file_name(k),
-                            start_ns: r.index * cfg.domain.window_ns(),
-                            end_ns: (r.index + 1) * cfg.domain.window_ns(),
-                            split: split_of(&fid).to_owned(),
-                            formula_id: fid,
+                    },
+                    |o| {
+                        o.record.as_ref().map(|r| Written {
+                            index: r.index,
+                            formula_id: formula_id(&r.formula),
                             family: r.family_code,
                             demos: r.demos.len() as u32,
-                        });
-                    }
-                }
+                        })
+                    },
+                    |w, o, robot_ns| {
+                        let Some(r) = &o.record else {
+                            return Ok(StageTimes::default());
+                        };
+                        if let Some(ns) = robot_ns {
+                            episodes.write_robot(w, ns)?;
+                        }
+                        episodes.write_record(w, r)
+                    },
+                )?;
             }
         }
         let side = FileIndex {
@@ -504,6 +482,87 @@ pub fn generate(
         report.summary = Some(build_index(dir)?);
     }
     Ok(report)
+}
+
+/// Generates the records of `range` in rayon's current pool (outcomes in
+/// index order whatever the thread count), timing each on its worker thread
+/// into `timing`. `make` returns the outcome and whether it is solved.
+fn generate_timed<O: Send>(
+    range: std::ops::Range<u64>,
+    timing: &mut FileTiming,
+    progress: &(dyn Fn(Progress) + Sync),
+    make: impl Fn(u64) -> (O, bool) + Sync,
+) -> Vec<O> {
+    let t_gen = Instant::now();
+    let timed: Vec<(O, f64)> = range
+        .into_par_iter()
+        .map(|i| {
+            let t = Instant::now();
+            let (o, solved) = make(i);
+            progress(Progress::Record { solved });
+            (o, t.elapsed().as_secs_f64())
+        })
+        .collect();
+    timing.generate_s = t_gen.elapsed().as_secs_f64();
+    let (outcomes, seconds): (Vec<O>, Vec<f64>) = timed.into_iter().unzip();
+    timing.record_s = seconds;
+    outcomes
+}
+
+/// What the index needs of one written record.
+struct Written {
+    index: u64,
+    formula_id: String,
+    family: u32,
+    demos: u32,
+}
+
+/// The per-file accumulators the writing loop fills.
+struct FileRecords<'a> {
+    k: u64,
+    window_ns: u64,
+    tallies: &'a mut Vec<TallyEntry>,
+    entries: &'a mut Vec<IndexEntry>,
+    timing: &'a mut FileTiming,
+}
+
+impl FileRecords<'_> {
+    /// Writes the solved `outcomes` into `w` in index order and records every
+    /// outcome's tally and every written record's index entry.
+    /// `write_record` gets the start time for the robot geometry with the
+    /// first written record (`None` after it).
+    fn write<O>(
+        self,
+        w: &mut EpisodeWriter,
+        outcomes: &[O],
+        tally: impl Fn(&O) -> TallyEntry,
+        written: impl Fn(&O) -> Option<Written>,
+        mut write_record: impl FnMut(&mut EpisodeWriter, &O, Option<u64>) -> Result<StageTimes>,
+    ) -> Result<()> {
+        let mut robot_pending = true;
+        for o in outcomes {
+            self.tallies.push(tally(o));
+            let Some(r) = written(o) else {
+                continue;
+            };
+            let start_ns = r.index * self.window_ns;
+            let robot_ns = std::mem::take(&mut robot_pending).then_some(start_ns);
+            let t = write_record(w, o, robot_ns)?;
+            self.timing.render_s += t.render.as_secs_f64();
+            self.timing.write_s += t.write.as_secs_f64();
+            self.entries.push(IndexEntry {
+                record: r.index,
+                file: file_name(self.k),
+                start_ns,
+                end_ns: start_ns + self.window_ns,
+                split: split_of(&r.formula_id).to_owned(),
+                formula_id: r.formula_id,
+                family: r.family,
+                demos: r.demos,
+            });
+        }
+        Ok(())
+    }
 }
 
 fn json_bytes<T: Serialize>(v: &T) -> Result<Vec<u8>> {
