@@ -37,7 +37,10 @@ pub struct Summary {
     pub demos: u64,
     /// Per family code ("0".."3"); every family is listed.
     pub per_family: BTreeMap<String, FamilyCounts>,
-    /// Failure reasons of unsolved records.
+    /// Failure reasons of unsolved records. Panda: `unsolved_robustness`,
+    /// `unsolved_collision`, `unsolved_limits` (what the best candidate of
+    /// the last round still lacked) or `scene: ...`; AntMaze: the names of
+    /// its `Failure` variants.
     pub failures: BTreeMap<String, u64>,
     /// Wall-clock seconds of the whole run per record, all threads together
     /// (non-deterministic, like the next field).

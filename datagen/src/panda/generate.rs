@@ -79,12 +79,20 @@ pub fn generate_record(
     };
     let report = solver.solve(&task, &cfg.solver, &mut rng);
     if report.demos.is_empty() {
-        tracing::debug!(index, formula = %task.text(), "no verified demonstration");
+        // The reason is what the closest candidate (highest exact
+        // robustness) still lacked: `unsolved_robustness`,
+        // `unsolved_collision` or `unsolved_limits`.
+        let why = report
+            .closest
+            .as_ref()
+            .and_then(|u| solver.verify(&task, u).err())
+            .map_or("robustness", |r| r.kind());
+        tracing::debug!(index, formula = %task.text(), why, "no verified demonstration");
         return PandaOutcome {
             index,
             family: Some(task.family),
             record: None,
-            failure: Some("no_verified_demonstration".into()),
+            failure: Some(format!("unsolved_{why}")),
         };
     }
     PandaOutcome {
