@@ -1,6 +1,12 @@
 //! Development probe: solve N Panda records (in parallel) and print the solve
 //! rate per family and the median solve time.
 //! `cargo run --release -p vtla-datagen --example panda_solve -- N [SEED]`
+//!
+//! Environment: `VERBOSE=1` prints every unsolved record with what its
+//! closest candidate lacked (per top-level conjunct); `RECORD=i` solves only
+//! record `i` and also prints its scene and each target's best goal value;
+//! `RECORDS=i,j,..` solves only those; `CFG='restarts = 30'` overrides
+//! solver options (TOML, the `[panda.solver]` keys of a dataset config).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
