@@ -5,7 +5,8 @@
 //! Environment: `VERBOSE=1` prints every unsolved record with what its
 //! closest candidate lacked (per top-level conjunct); `RECORD=i` solves only
 //! record `i` and also prints its scene and each target's best goal value;
-//! `RECORDS=i,j,..` solves only those; `CFG='restarts = 30'` overrides
+//! `RECORDS=i,j,..` solves only those; `EACH_TARGET=1` (with `RECORD`) also
+//! tries to reach each target alone (any time, obstacles kept); `CFG='restarts = 30'` overrides
 //! solver options (TOML, the `[panda.solver]` keys of a dataset config).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -44,6 +45,42 @@ fn main() {
                 rep.rejections,
                 task.text()
             );
+            if only.is_some() && std::env::var_os("EACH_TARGET").is_some() {
+                // Can each target be reached at all (any time, obstacles kept)?
+                use vtla::stl::Formula;
+                let avoid: Vec<Formula> = task
+                    .scene
+                    .obstacles()
+                    .map(|o| {
+                        Formula::always(
+                            0,
+                            64,
+                            Formula::not(Formula::pred(vtla_datagen::panda::obstacle_predicate(
+                                o.id,
+                            ))),
+                        )
+                    })
+                    .collect();
+                for o in task
+                    .scene
+                    .objects
+                    .iter()
+                    .filter(|o| o.role != vtla::scene::ObjectRole::Obstacle)
+                {
+                    let mut parts = vec![Formula::eventually(
+                        0,
+                        64,
+                        Formula::pred(vtla_datagen::panda::goal_predicate(o.id)),
+                    )];
+                    parts.extend(avoid.iter().cloned());
+                    let single = PandaTask {
+                        formula: Formula::and(parts),
+                        ..task.clone()
+                    };
+                    let rep = solver.solve(&single, &cfg, &mut rng.clone());
+                    line += &format!("\n    reach O{} alone: {} demos", o.id, rep.demos.len());
+                }
+            }
             if only.is_some() {
                 // Scene: each target's reach point against every obstacle zone.
                 for o in &task.scene.objects {
