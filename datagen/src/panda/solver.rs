@@ -1187,6 +1187,28 @@ mod tests {
     use crate::panda::{SceneConfig, Skeleton};
     use crate::seed::record_rng;
 
+    /// `explain` splits the formula into its top-level conjuncts: the exact
+    /// robustness of a conjunction is the minimum over them.
+    #[test]
+    fn explained_conjuncts_recompose_the_robustness() {
+        let solver = PandaSolver::new().unwrap();
+        let skeleton = Skeleton::panda_q0().unwrap();
+        let cfg = SolverConfig::default();
+        for record in 0..8 {
+            let mut rng = record_rng(11, record);
+            let task =
+                PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
+            let waypoints = solver.waypoints(&task, &mut rng);
+            let u = controls(&solver.warm_start(&task, &waypoints, cfg.warm_speed, &mut rng));
+            let (rows, verdict) = solver.explain(&task, &u);
+            assert!(!rows.is_empty());
+            let min = rows.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+            let whole = solver.exact_robustness(&task, &solver.rollout(&u));
+            assert_eq!(min, whole, "record {record}");
+            assert_eq!(verdict == "verified", solver.verify(&task, &u).is_ok());
+        }
+    }
+
     /// The analytic gradient of the whole objective (chain Jacobians, smooth
     /// robustness, collision distances, integrator, tanh) against central
     /// finite differences of the objective itself.
