@@ -1244,20 +1244,22 @@ mod tests {
     /// hand axis) is farther from the obstacle than with the hand straight down.
     #[test]
     fn tilted_goal_keeps_the_goal_and_clears_the_obstacle() {
-        let cube = SceneObject {
-            id: 3,
-            role: ObjectRole::Target,
-            shape: vtla::scene::Shape::Cube,
-            centre: [0.45, 0.2, 0.66],
-            size: 0.04,
+        use vtla::scene::Shape;
+        let object = |id, role, shape, centre, size| SceneObject {
+            id,
+            role,
+            shape,
+            centre,
+            size,
         };
-        let sphere = SceneObject {
-            id: 5,
-            role: ObjectRole::Obstacle,
-            shape: vtla::scene::Shape::Sphere,
-            centre: [0.47, 0.19, 0.9],
-            size: 0.06,
-        };
+        let cube = object(3, ObjectRole::Target, Shape::Cube, [0.45, 0.2, 0.66], 0.04);
+        let sphere = object(
+            5,
+            ObjectRole::Obstacle,
+            Shape::Sphere,
+            [0.47, 0.19, 0.9],
+            0.06,
+        );
         let goal = PandaGoal {
             centre: Vector3::from(cube.centre),
             half_size: cube.size,
