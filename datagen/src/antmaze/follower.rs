@@ -13,7 +13,8 @@ use rand::Rng;
 use super::maze::{Cell, Maze};
 
 /// Follower parameters.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FollowerParams {
     /// Distance at which the next waypoint is taken (m) (default: 0.45).
     pub switch_radius: f64,

@@ -21,7 +21,8 @@ use super::ant::{ACT_DIM, ACTUATOR_ORDER, ANKLE_SIGN, CONTROL_DT, LEG_SIGNS, OBS
 /// without the torso touching the ground. Measured with `tools/bench-antmaze`:
 /// 1.2-1.6 m/s on open floor (steps 100..400) and 1.07 m/s from standing start
 /// to stop over the 20 m straight corridor (3,1) -> (3,6) of the large maze.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct GaitParams {
     /// Stepping frequency (Hz) (default: 1.75).
     pub frequency: f64,

@@ -26,7 +26,7 @@ use super::antmaze::{AntEpisodes, formula_id};
 use super::error::{EpisodeWriteError, Result, io};
 use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
-use crate::antmaze::{self, GenerateConfig, Maze};
+use crate::antmaze::{self, FollowerParams, GaitParams, GenerateConfig, Maze};
 use crate::panda::{self, PandaConfig, PandaSolver, Skeleton};
 use crate::summary::{RecordTally, Summary};
 
@@ -58,14 +58,20 @@ impl PaletteChoice {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AntSettings {
-    /// Rollouts per record (default: 1). Gait and follower use their defaults.
+    /// Rollouts per record (default: 1).
     pub demos_per_record: usize,
+    /// The ant's gait pattern generator (`[antmaze.gait]`).
+    pub gait: GaitParams,
+    /// The waypoint follower (`[antmaze.follower]`).
+    pub follower: FollowerParams,
 }
 
 impl Default for AntSettings {
     fn default() -> Self {
         AntSettings {
             demos_per_record: 1,
+            gait: GaitParams::default(),
+            follower: FollowerParams::default(),
         }
     }
 }
@@ -129,6 +135,22 @@ impl DatasetConfig {
         }
         if self.antmaze.demos_per_record == 0 || self.panda.solver.keep == 0 {
             return bad("demonstrations per record must be at least 1");
+        }
+        let (gait, follower) = (&self.antmaze.gait, &self.antmaze.follower);
+        // Written so that NaN fails every check.
+        let positive = |x: f64| x > 0.0;
+        let non_negative = |x: f64| x >= 0.0;
+        if !positive(gait.frequency) {
+            return bad("antmaze.gait.frequency must be positive");
+        }
+        let follower_ok = positive(follower.switch_radius)
+            && non_negative(follower.jitter)
+            && non_negative(follower.stop_radius)
+            && positive(follower.slow_radius - follower.stop_radius);
+        if !follower_ok {
+            return bad(
+                "antmaze.follower: need switch_radius > 0, jitter >= 0 and 0 <= stop_radius < slow_radius",
+            );
         }
         Ok(())
     }
@@ -417,7 +439,8 @@ pub fn generate(
                     seed: cfg.seed,
                     records: cfg.records,
                     demos_per_record: cfg.antmaze.demos_per_record,
-                    ..GenerateConfig::default()
+                    gait: cfg.antmaze.gait.clone(),
+                    follower: cfg.antmaze.follower.clone(),
                 };
                 let maze: &Maze = maze;
                 let outcomes = generate_timed(range.clone(), file.timing, progress, |i| {

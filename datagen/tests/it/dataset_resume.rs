@@ -137,3 +137,43 @@ fn shards_merge_into_the_same_index() {
     assert_eq!(files(parts.path()), files(whole.path()));
     assert!("2/2".parse::<Shard>().is_err());
 }
+
+/// The AntMaze gait and follower settings are part of `dataset.toml` and
+/// reach the generator: a follower without waypoint jitter gives other
+/// trajectories, and its value is written down.
+#[test]
+fn antmaze_follower_settings_are_recorded_and_used() {
+    let base = DatasetConfig {
+        domain: vtla::episode::format::Domain::Antmaze,
+        records: 2,
+        seed: 3,
+        ..DatasetConfig::default()
+    };
+    let mut still = base.clone();
+    still.antmaze.follower.jitter = 0.0;
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run(a.path(), &base, 1, Shard::default()).unwrap();
+    run(b.path(), &still, 1, Shard::default()).unwrap();
+    let text = std::fs::read_to_string(b.path().join("dataset.toml")).unwrap();
+    let parsed: toml::Value = toml::from_str(&text).unwrap();
+    assert_eq!(
+        parsed["antmaze"]["follower"]["jitter"].as_float(),
+        Some(0.0)
+    );
+    assert_eq!(
+        parsed["antmaze"]["gait"]["frequency"].as_float(),
+        Some(1.75)
+    );
+    let mcap = |d: &Path| std::fs::read(d.join("episodes-00000.mcap")).unwrap();
+    assert_ne!(mcap(a.path()), mcap(b.path()));
+    // An unknown key in the follower table is refused.
+    let bad = text.replace("jitter = 0.0", "jiter = 0.0");
+    assert!(toml::from_str::<DatasetConfig>(&bad).is_err());
+    // Out-of-range values are refused before anything is generated.
+    let mut frozen = base.clone();
+    frozen.antmaze.gait.frequency = 0.0;
+    assert!(frozen.validate().is_err());
+    let mut inverted = base;
+    inverted.antmaze.follower.stop_radius = inverted.antmaze.follower.slow_radius;
+    assert!(inverted.validate().is_err());
+}
