@@ -16,12 +16,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use vtla::episode::Domain as EpisodeDomain;
 use vtla_datagen::episode::{self, DatasetConfig, PaletteChoice, Progress, Shard};
 
-/// Which domain to generate.
+/// A domain on the command line (`generate` and `render`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Domain {
-    /// Franka Panda tabletop.
+    /// Franka Panda tabletop ("custom" and bird's-eye camera views).
     Panda,
-    /// MuJoCo-style ant in the large maze.
+    /// MuJoCo-style ant in the large maze (map and targets rasters).
     Antmaze,
 }
 

@@ -13,14 +13,7 @@ use vtla_datagen::render::{
 };
 use vtla_datagen::seed::record_rng;
 
-/// Domain to render.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Domain {
-    /// Franka Panda table-top scenes: "custom" and "bird's-eye" camera views.
-    Panda,
-    /// AntMaze: map and targets semantic rasters.
-    Antmaze,
-}
+use crate::generate_cmd::Domain;
 
 /// Palette names for the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

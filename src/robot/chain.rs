@@ -21,6 +21,15 @@ enum Source {
     Held(Real),
 }
 
+/// A joint axis in the root frame, as the Jacobians use it.
+#[derive(Clone, Copy)]
+enum MoverAxis {
+    /// Unit axis `w` through `origin`.
+    Revolute { w: Vec3, origin: Vec3 },
+    /// Unit direction `v`.
+    Prismatic { v: Vec3 },
+}
+
 #[derive(Debug, Clone, Copy)]
 enum Motion {
     Fixed,
@@ -265,31 +274,12 @@ impl Chain {
         out: &mut [Vec3],
     ) {
         out.iter_mut().for_each(|c| *c = Vec3::zeros());
-        for &a in &self.movers[link] {
-            let f = &frames[a];
-            match self.motion[a] {
-                Motion::Revolute {
-                    axis,
-                    src:
-                        Source::Dof {
-                            dof, multiplier, ..
-                        },
-                } => {
-                    let w = f.rotation * axis.into_inner();
-                    out[dof] += multiplier * w.cross(&(point.coords - f.translation.vector));
-                }
-                Motion::Prismatic {
-                    axis,
-                    src:
-                        Source::Dof {
-                            dof, multiplier, ..
-                        },
-                } => {
-                    out[dof] += multiplier * (f.rotation * axis);
-                }
-                _ => {}
+        self.for_each_mover(frames, link, |dof, m, axis| match axis {
+            MoverAxis::Revolute { w, origin } => {
+                out[dof] += m * w.cross(&(point.coords - origin));
             }
-        }
+            MoverAxis::Prismatic { v } => out[dof] += m * v,
+        });
     }
 
     /// Geometric Jacobian (6 x dof) of `link`'s origin: rows 0..3 linear velocity,
@@ -298,8 +288,29 @@ impl Chain {
     pub fn frame_jacobian(&self, frames: &[Pose], link: usize) -> Matrix6xX<Real> {
         let mut j = Matrix6xX::zeros(self.dof());
         let p = frames[link].translation.vector;
+        self.for_each_mover(frames, link, |dof, m, axis| {
+            let (v, w) = match axis {
+                MoverAxis::Revolute { w, origin } => (w.cross(&(p - origin)), w),
+                MoverAxis::Prismatic { v } => (v, Vec3::zeros()),
+            };
+            for r in 0..3 {
+                j[(r, dof)] += m * v[r];
+                j[(r + 3, dof)] += m * w[r];
+            }
+        });
+        j
+    }
+
+    /// Calls `f(dof, multiplier, axis)` for every joint that moves `link`
+    /// and is driven by a degree of freedom, with its axis in the root frame.
+    fn for_each_mover(
+        &self,
+        frames: &[Pose],
+        link: usize,
+        mut f: impl FnMut(usize, Real, MoverAxis),
+    ) {
         for &a in &self.movers[link] {
-            let f = &frames[a];
+            let fa = &frames[a];
             match self.motion[a] {
                 Motion::Revolute {
                     axis,
@@ -307,30 +318,30 @@ impl Chain {
                         Source::Dof {
                             dof, multiplier, ..
                         },
-                } => {
-                    let w = f.rotation * axis.into_inner();
-                    let v = w.cross(&(p - f.translation.vector));
-                    for r in 0..3 {
-                        j[(r, dof)] += multiplier * v[r];
-                        j[(r + 3, dof)] += multiplier * w[r];
-                    }
-                }
+                } => f(
+                    dof,
+                    multiplier,
+                    MoverAxis::Revolute {
+                        w: fa.rotation * axis.into_inner(),
+                        origin: fa.translation.vector,
+                    },
+                ),
                 Motion::Prismatic {
                     axis,
                     src:
                         Source::Dof {
                             dof, multiplier, ..
                         },
-                } => {
-                    let v = f.rotation * axis;
-                    for r in 0..3 {
-                        j[(r, dof)] += multiplier * v[r];
-                    }
-                }
+                } => f(
+                    dof,
+                    multiplier,
+                    MoverAxis::Prismatic {
+                        v: fa.rotation * axis,
+                    },
+                ),
                 _ => {}
             }
         }
-        j
     }
 
     /// Errors if a value is outside its position limits.

@@ -71,6 +71,35 @@ pub struct SelfProximity {
     pub normal: Vec3,
 }
 
+impl Proximity {
+    /// From a parry contact whose first shape is a part of `link`.
+    fn from_contact(link: usize, c: &query::Contact) -> Proximity {
+        Proximity {
+            link,
+            distance: c.dist,
+            point_on_link: from_parry_vec(c.point1).into(),
+            point_on_other: from_parry_vec(c.point2).into(),
+            // normal1 points from the link toward the other shape.
+            normal: -from_parry_vec(c.normal1),
+        }
+    }
+}
+
+impl SelfProximity {
+    /// From a parry contact between a part of `links.0` and one of `links.1`.
+    fn from_contact(links: (usize, usize), c: &query::Contact) -> SelfProximity {
+        SelfProximity {
+            links,
+            distance: c.dist,
+            points: (
+                from_parry_vec(c.point1).into(),
+                from_parry_vec(c.point2).into(),
+            ),
+            normal: -from_parry_vec(c.normal1),
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Part {
     local: Pose,
@@ -268,14 +297,7 @@ impl CollisionModel {
                 continue;
             };
             if best.is_none_or(|b| c.dist < b.distance) {
-                best = Some(Proximity {
-                    link,
-                    distance: c.dist,
-                    point_on_link: from_parry_vec(c.point1).into(),
-                    point_on_other: from_parry_vec(c.point2).into(),
-                    // normal1 points from the link toward the obstacle.
-                    normal: -from_parry_vec(c.normal1),
-                });
+                best = Some(Proximity::from_contact(link, &c));
             }
         }
         best
@@ -339,13 +361,7 @@ impl CollisionModel {
                 continue;
             };
             if best.is_none_or(|b| c.dist < b.distance) {
-                best = Some(Proximity {
-                    link: l,
-                    distance: c.dist,
-                    point_on_link: from_parry_vec(c.point1).into(),
-                    point_on_other: from_parry_vec(c.point2).into(),
-                    normal: -from_parry_vec(c.normal1),
-                });
+                best = Some(Proximity::from_contact(l, &c));
             }
         }
         best.ok_or_else(|| RobotError::Unsupported("no link has collision geometry".to_owned()))
@@ -389,15 +405,7 @@ impl CollisionModel {
             &(world[b] * pb.local),
             &pb.shape,
         )?;
-        Some(SelfProximity {
-            links: (a, b),
-            distance: c.dist,
-            points: (
-                from_parry_vec(c.point1).into(),
-                from_parry_vec(c.point2).into(),
-            ),
-            normal: -from_parry_vec(c.normal1),
-        })
+        Some(SelfProximity::from_contact((a, b), &c))
     }
 
     fn pair_distance(&self, frames: &[Pose], a: usize, b: usize) -> Option<SelfProximity> {
@@ -410,15 +418,7 @@ impl CollisionModel {
                     continue;
                 };
                 if best.is_none_or(|x| c.dist < x.distance) {
-                    best = Some(SelfProximity {
-                        links: (a, b),
-                        distance: c.dist,
-                        points: (
-                            from_parry_vec(c.point1).into(),
-                            from_parry_vec(c.point2).into(),
-                        ),
-                        normal: -from_parry_vec(c.normal1),
-                    });
+                    best = Some(SelfProximity::from_contact((a, b), &c));
                 }
             }
         }

@@ -288,17 +288,23 @@ impl Formula {
 
     /// A copy with every predicate renamed by `rename` (structure unchanged).
     pub fn map_predicates(&self, rename: &impl Fn(&str) -> String) -> Formula {
-        let boxed = |f: &Formula| Box::new(f.map_predicates(rename));
+        self.substitute(&|name| Formula::Pred { name: rename(name) })
+    }
+
+    /// A copy with every predicate replaced by the formula `by` gives for its
+    /// name (the structure above the predicates is unchanged).
+    pub fn substitute(&self, by: &impl Fn(&str) -> Formula) -> Formula {
+        let boxed = |f: &Formula| Box::new(f.substitute(by));
         match self {
             Formula::True => Formula::True,
             Formula::False => Formula::False,
-            Formula::Pred { name } => Formula::Pred { name: rename(name) },
+            Formula::Pred { name } => by(name),
             Formula::Not { arg } => Formula::Not { arg: boxed(arg) },
             Formula::And { args } => Formula::And {
-                args: args.iter().map(|a| a.map_predicates(rename)).collect(),
+                args: args.iter().map(|a| a.substitute(by)).collect(),
             },
             Formula::Or { args } => Formula::Or {
-                args: args.iter().map(|a| a.map_predicates(rename)).collect(),
+                args: args.iter().map(|a| a.substitute(by)).collect(),
             },
             Formula::Eventually { interval, arg } => Formula::Eventually {
                 interval: *interval,

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use foxglove::messages::{CompressedImage, FrameTransforms, SceneEntityDeletion, SceneUpdate};
+use foxglove::messages::{FrameTransforms, SceneUpdate};
 use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use sha2::{Digest, Sha256};
 use vtla::camera::{ImageProjection, TokenGrid};
@@ -298,29 +298,10 @@ impl AntEpisodes {
                 },
             )?;
         }
-        for (view, palette, png) in pngs {
-            w.proto(
-                &image_topic(domain, &view, &palette),
-                "image",
-                t0,
-                &CompressedImage {
-                    timestamp: Some(fox::stamp(t0)),
-                    frame_id: format!("raster_{view}"),
-                    data: png.into(),
-                    format: "png".into(),
-                },
-            )?;
-        }
+        fox::write_images(w, domain, t0, pngs, |view| format!("raster_{view}"))?;
         // Scene: walls, regions, torso path of demonstration 0.
         let shown = self.palettes.first().copied().unwrap_or(Palette::Unique);
-        let mut update = SceneUpdate {
-            deletions: vec![SceneEntityDeletion {
-                timestamp: Some(fox::stamp(t0)),
-                r#type: foxglove::messages::scene_entity_deletion::Type::All as i32,
-                id: String::new(),
-            }],
-            entities: Vec::new(),
-        };
+        let mut update = fox::clearing_update(t0);
         let mut walls = fox::entity(t0, WORLD_FRAME, "maze");
         for r in 0..self.maze.rows() {
             for c in 0..self.maze.cols() {

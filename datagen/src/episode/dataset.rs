@@ -406,18 +406,14 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.clone(),
                     },
-                    |o| {
-                        o.record.as_ref().map(|r| Written {
-                            index: r.index,
-                            formula_id: r.formula_id.clone(),
-                            family: u32::from(r.family_code),
-                            demos: r.demos.len() as u32,
-                        })
+                    |o| o.record.as_ref(),
+                    |r| Written {
+                        index: r.index,
+                        formula_id: r.formula_id.clone(),
+                        family: u32::from(r.family_code),
+                        demos: r.demos.len() as u32,
                     },
-                    |w, o, robot_ns| {
-                        let Some(r) = &o.record else {
-                            return Ok(StageTimes::default());
-                        };
+                    |w, r, robot_ns| {
                         if let Some(ns) = robot_ns {
                             episodes.write_robot(w, ns)?;
                         }
@@ -457,18 +453,14 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(failure_name),
                     },
-                    |o| {
-                        o.record.as_ref().map(|r| Written {
-                            index: r.index,
-                            formula_id: formula_id(&r.formula),
-                            family: r.family_code,
-                            demos: r.demos.len() as u32,
-                        })
+                    |o| o.record.as_ref(),
+                    |r| Written {
+                        index: r.index,
+                        formula_id: formula_id(&r.formula),
+                        family: r.family_code,
+                        demos: r.demos.len() as u32,
                     },
-                    |w, o, robot_ns| {
-                        let Some(r) = &o.record else {
-                            return Ok(StageTimes::default());
-                        };
+                    |w, r, robot_ns| {
                         if let Some(ns) = robot_ns {
                             episodes.write_robot(w, ns)?;
                         }
@@ -550,27 +542,29 @@ struct FileRecords<'a> {
 }
 
 impl FileRecords<'_> {
-    /// Writes the solved `outcomes` into `w` in index order and records every
-    /// outcome's tally and every written record's index entry.
-    /// `write_record` gets the start time for the robot geometry with the
-    /// first written record (`None` after it).
-    fn write<O>(
+    /// Writes the solved `outcomes` (those with a `record`) into `w` in index
+    /// order and records every outcome's tally and every written record's
+    /// index entry. `write_record` gets the start time for the robot geometry
+    /// with the first written record (`None` after it).
+    fn write<O, R>(
         self,
         w: &mut EpisodeWriter,
         outcomes: &[O],
         tally: impl Fn(&O) -> TallyEntry,
-        written: impl Fn(&O) -> Option<Written>,
-        mut write_record: impl FnMut(&mut EpisodeWriter, &O, Option<u64>) -> Result<StageTimes>,
+        record: impl Fn(&O) -> Option<&R>,
+        written: impl Fn(&R) -> Written,
+        mut write_record: impl FnMut(&mut EpisodeWriter, &R, Option<u64>) -> Result<StageTimes>,
     ) -> Result<()> {
         let mut robot_pending = true;
         for o in outcomes {
             self.tallies.push(tally(o));
-            let Some(r) = written(o) else {
+            let Some(rec) = record(o) else {
                 continue;
             };
+            let r = written(rec);
             let start_ns = r.index * self.window_ns;
             let robot_ns = std::mem::take(&mut robot_pending).then_some(start_ns);
-            let t = write_record(w, o, robot_ns)?;
+            let t = write_record(w, rec, robot_ns)?;
             self.timing.render_s += t.render.as_secs_f64();
             self.timing.write_s += t.write.as_secs_f64();
             self.entries.push(IndexEntry {

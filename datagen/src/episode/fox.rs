@@ -278,3 +278,42 @@ pub fn write_robustness(
     }
     Ok(())
 }
+
+/// A scene update that first deletes every entity (the previous record's) at
+/// `ns`; the caller adds this record's entities.
+pub fn clearing_update(ns: u64) -> foxglove::messages::SceneUpdate {
+    use foxglove::messages::{SceneEntityDeletion, SceneUpdate, scene_entity_deletion::Type};
+    SceneUpdate {
+        deletions: vec![SceneEntityDeletion {
+            timestamp: Some(stamp(ns)),
+            r#type: Type::All as i32,
+            id: String::new(),
+        }],
+        entities: Vec::new(),
+    }
+}
+
+/// Writes each `(view, palette, png)` as a compressed image on its image
+/// topic at `t0`, in the frame `frame_of(view)`.
+pub fn write_images(
+    w: &mut super::writer::EpisodeWriter,
+    domain: vtla::episode::format::Domain,
+    t0: u64,
+    pngs: Vec<(String, String, Vec<u8>)>,
+    frame_of: impl Fn(&str) -> String,
+) -> super::error::Result<()> {
+    for (view, palette, png) in pngs {
+        w.proto(
+            &vtla::episode::format::image_topic(domain, &view, &palette),
+            "image",
+            t0,
+            &foxglove::messages::CompressedImage {
+                timestamp: Some(stamp(t0)),
+                frame_id: frame_of(&view),
+                data: png.into(),
+                format: "png".into(),
+            },
+        )?;
+    }
+    Ok(())
+}

@@ -5,10 +5,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use foxglove::messages::{
-    CameraCalibration as FoxCalibration, CompressedImage, FrameTransforms, SceneEntityDeletion,
-    SceneUpdate,
-};
+use foxglove::messages::{CameraCalibration as FoxCalibration, FrameTransforms, SceneUpdate};
 use nalgebra::Vector3;
 use vtla::camera::{ImageProjection, PandaView, TokenGrid};
 use vtla::episode::format::{
@@ -246,19 +243,7 @@ impl PandaEpisodes {
         }
 
         // Images and calibrations.
-        for (view, palette, png) in pngs {
-            w.proto(
-                &image_topic(domain, &view, &palette),
-                "image",
-                t0,
-                &CompressedImage {
-                    timestamp: Some(fox::stamp(t0)),
-                    frame_id: camera_frame(&view),
-                    data: png.into(),
-                    format: "png".into(),
-                },
-            )?;
-        }
+        fox::write_images(w, domain, t0, pngs, camera_frame)?;
         for (v, cam) in PandaView::ALL.iter().zip(&cameras) {
             let c = cam.calibration(&camera_frame(v.name()));
             w.proto(
@@ -310,14 +295,7 @@ impl PandaEpisodes {
 
         // Scene: clear the previous record's entities, then table, objects, path.
         let shown = self.palettes.first().copied().unwrap_or(Palette::Unique);
-        let mut update = SceneUpdate {
-            deletions: vec![SceneEntityDeletion {
-                timestamp: Some(fox::stamp(t0)),
-                r#type: foxglove::messages::scene_entity_deletion::Type::All as i32,
-                id: String::new(),
-            }],
-            entities: Vec::new(),
-        };
+        let mut update = fox::clearing_update(t0);
         let mut table = fox::entity(t0, WORLD_FRAME, "table");
         let (cx, cy) = (
             (TABLE_X[0] + TABLE_X[1]) / 2.0,

@@ -1198,37 +1198,16 @@ fn until_pairs(f: &Formula, targets: &BTreeMap<String, usize>) -> Vec<(usize, us
 
 /// `goal_O<k>` -> `(goal_O<k>_reach & goal_O<k>_down)`.
 fn expand_goals(f: &Formula) -> Formula {
-    match f {
-        Formula::Pred { name } if name.starts_with("goal_") => Formula::and(vec![
-            Formula::pred(format!("{name}_reach")),
-            Formula::pred(format!("{name}_down")),
-        ]),
-        Formula::Pred { .. } | Formula::True | Formula::False => f.clone(),
-        Formula::Not { arg } => Formula::not(expand_goals(arg)),
-        Formula::And { args } => Formula::And {
-            args: args.iter().map(expand_goals).collect(),
-        },
-        Formula::Or { args } => Formula::Or {
-            args: args.iter().map(expand_goals).collect(),
-        },
-        Formula::Eventually { interval, arg } => Formula::Eventually {
-            interval: *interval,
-            arg: Box::new(expand_goals(arg)),
-        },
-        Formula::Always { interval, arg } => Formula::Always {
-            interval: *interval,
-            arg: Box::new(expand_goals(arg)),
-        },
-        Formula::Until {
-            interval,
-            left,
-            right,
-        } => Formula::Until {
-            interval: *interval,
-            left: Box::new(expand_goals(left)),
-            right: Box::new(expand_goals(right)),
-        },
-    }
+    f.substitute(&|name| {
+        if name.starts_with("goal_") {
+            Formula::and(vec![
+                Formula::pred(format!("{name}_reach")),
+                Formula::pred(format!("{name}_down")),
+            ])
+        } else {
+            Formula::pred(name)
+        }
+    })
 }
 
 #[cfg(test)]
