@@ -14,5 +14,6 @@ mod robot_fk;
 mod robot_ik;
 mod robot_rapier;
 mod robot_urdf;
+mod shared;
 mod stl_engine;
 mod stl_golden;

@@ -271,17 +271,11 @@ fn one_step_jump_through_small_obstacle_is_caught() {
 
 #[test]
 fn franka_ros_mesh_hulls_collide_like_the_primitives() {
-    let erd = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference/example-robot-data");
-    if !erd.is_dir() {
-        assert!(
-            std::env::var("CI").map_or(true, |v| v != "true"),
-            "CI=true but {} is missing",
-            erd.display()
-        );
-        eprintln!("note: {} missing; skipping", erd.display());
+    let Some(erd) =
+        super::shared::example_robot_data(std::path::Path::new(env!("CARGO_MANIFEST_DIR")))
+    else {
         return;
-    }
+    };
     let urdf = erd.join("robots/panda_description/urdf/panda.urdf");
     let robot = Robot::from_urdf_file(
         urdf,

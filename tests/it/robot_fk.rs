@@ -4,7 +4,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -18,26 +18,8 @@ fn golden() -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-/// `../shared` next to the repository, or `None` (with a note) when it is
-/// missing and CI is unset; panics when missing under `CI=true`.
-fn shared_dir() -> Option<PathBuf> {
-    let d =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/example-robot-data");
-    if d.is_dir() {
-        return Some(d);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but {} is missing", d.display());
-    }
-    eprintln!(
-        "note: {} missing; skipping the franka_ros check",
-        d.display()
-    );
-    None
-}
-
 fn franka_ros() -> Option<Robot> {
-    let erd = shared_dir()?;
+    let erd = super::shared::example_robot_data(Path::new(env!("CARGO_MANIFEST_DIR")))?;
     let urdf = erd.join("robots/panda_description/urdf/panda.urdf");
     Some(Robot::from_urdf_file(urdf, &PackageMap::new().with("example-robot-data", erd)).unwrap())
 }

@@ -7,21 +7,6 @@ use std::path::{Path, PathBuf};
 
 use vtla::robot::{Geometry, JointKind, PackageMap, Robot, RobotError};
 
-/// `../shared/reference/example-robot-data`, or `None` (with a note) when it is
-/// missing and CI is unset; panics when missing under `CI=true`.
-fn example_robot_data() -> Option<PathBuf> {
-    let d =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/example-robot-data");
-    if d.is_dir() {
-        return Some(d);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but {} is missing", d.display());
-    }
-    eprintln!("note: {} missing; skipping", d.display());
-    None
-}
-
 fn scratch(name: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join("robot_urdf")
@@ -61,7 +46,7 @@ fn write_cube_stl(path: &Path) {
 
 #[test]
 fn franka_ros_panda_loads_with_meshes() {
-    let Some(erd) = example_robot_data() else {
+    let Some(erd) = super::shared::example_robot_data(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
         return;
     };
     let urdf = erd.join("robots/panda_description/urdf/panda.urdf");

@@ -20,3 +20,5 @@ mod panda_tasks;
 mod render_images;
 mod render_projection;
 mod robot_cli;
+#[path = "../../../tests/it/shared.rs"]
+mod shared;

@@ -102,16 +102,9 @@ fn summary_and_errors() {
 
 #[test]
 fn franka_ros_urdf_loads_with_package_path() {
-    let erd = root().join("../shared/reference/example-robot-data");
-    if !erd.is_dir() {
-        assert!(
-            std::env::var("CI").map_or(true, |v| v != "true"),
-            "CI=true but {} is missing",
-            erd.display()
-        );
-        eprintln!("note: {} missing; skipping", erd.display());
+    let Some(erd) = super::shared::example_robot_data(&root()) else {
         return;
-    }
+    };
     let urdf = erd.join("robots/panda_description/urdf/panda.urdf");
     let out = datagen(&[
         "robot",
