@@ -81,15 +81,7 @@ impl PinholeCamera {
             UnitQuaternion::from_rotation_matrix(&rot),
         );
         let fy = f64::from(height) / 2.0 / (fov_y_deg.to_radians() / 2.0).tan();
-        Ok(Self {
-            width,
-            height,
-            fx: fy,
-            fy,
-            cx: (f64::from(width) - 1.0) / 2.0,
-            cy: (f64::from(height) - 1.0) / 2.0,
-            world_from_camera,
-        })
+        Ok(Self::square_pixels(width, height, fy, world_from_camera))
     }
 
     /// A camera placed the way pybullet's `computeViewMatrixFromYawPitchRoll`
@@ -178,15 +170,26 @@ impl PinholeCamera {
             return Err(CameraError::EmptyImage { width, height });
         }
         let fy = self.fy * f64::from(height) / f64::from(self.height);
-        Ok(Self {
+        Ok(Self::square_pixels(
             width,
             height,
-            fx: fy,
             fy,
+            self.world_from_camera,
+        ))
+    }
+
+    /// Square pixels of focal length `f` (px), principal point at the image
+    /// centre.
+    fn square_pixels(width: u32, height: u32, f: f64, world_from_camera: Isometry3<f64>) -> Self {
+        Self {
+            width,
+            height,
+            fx: f,
+            fy: f,
             cx: (f64::from(width) - 1.0) / 2.0,
             cy: (f64::from(height) - 1.0) / 2.0,
-            world_from_camera: self.world_from_camera,
-        })
+            world_from_camera,
+        }
     }
 }
 

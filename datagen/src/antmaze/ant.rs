@@ -145,11 +145,13 @@ impl Ant {
         }
 
         let origin = v3(xy[0], xy[1], INITIAL_Z);
-        let torso = world.insert_body(
-            RigidBodyBuilder::dynamic()
-                .translation(origin)
-                .can_sleep(false),
-        );
+        let free_body = |at: Vector| RigidBodyBuilder::dynamic().translation(at).can_sleep(false);
+        let leg_capsule = |to: Vector| {
+            ColliderBuilder::capsule_from_endpoints(Vector::ZERO, to, LEG_RADIUS)
+                .density(DENSITY)
+                .friction(1.0)
+        };
+        let torso = world.insert_body(free_body(origin));
         world.insert_collider(
             ColliderBuilder::ball(TORSO_RADIUS)
                 .density(DENSITY)
@@ -162,34 +164,11 @@ impl Ant {
         for (leg, [sx, sy]) in LEG_SIGNS.into_iter().enumerate() {
             let d = v3(0.2 * sx, 0.2 * sy, 0.0);
             // aux capsule: part of the torso body
-            world.insert_collider(
-                ColliderBuilder::capsule_from_endpoints(Vector::ZERO, d, LEG_RADIUS)
-                    .density(DENSITY)
-                    .friction(1.0),
-                Some(torso),
-            );
-            let hip = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .translation(origin + d)
-                    .can_sleep(false),
-            );
-            world.insert_collider(
-                ColliderBuilder::capsule_from_endpoints(Vector::ZERO, d, LEG_RADIUS)
-                    .density(DENSITY)
-                    .friction(1.0),
-                Some(hip),
-            );
-            let ankle = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .translation(origin + 2.0 * d)
-                    .can_sleep(false),
-            );
-            world.insert_collider(
-                ColliderBuilder::capsule_from_endpoints(Vector::ZERO, 2.0 * d, LEG_RADIUS)
-                    .density(DENSITY)
-                    .friction(1.0),
-                Some(ankle),
-            );
+            world.insert_collider(leg_capsule(d), Some(torso));
+            let hip = world.insert_body(free_body(origin + d));
+            world.insert_collider(leg_capsule(d), Some(hip));
+            let ankle = world.insert_body(free_body(origin + 2.0 * d));
+            world.insert_collider(leg_capsule(2.0 * d), Some(ankle));
             let hip_axis = v3(0.0, 0.0, 1.0);
             // legs 1, 3: (-1, 1, 0); legs 2, 4: (1, 1, 0)
             let ankle_axis = if leg % 2 == 0 {
