@@ -76,12 +76,21 @@ impl Default for AntSettings {
     }
 }
 
+/// Revision of the generators (scene and task samplers, expert solvers,
+/// renderers): bumped by every change that makes datagen write different
+/// records for the same config, so that resuming a dataset made by another
+/// revision is refused instead of mixing the two. Revision 2: the Panda
+/// solver's clear-posture search for obstructed targets.
+pub const GENERATOR_REVISION: u32 = 2;
+
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DatasetConfig {
     /// Episode format version (default: the current one).
     pub format_version: u32,
+    /// Generator revision (default: the current [`GENERATOR_REVISION`]).
+    pub generator_revision: u32,
     /// Domain (default: panda).
     pub domain: Domain,
     /// Records (default: 100).
@@ -105,6 +114,7 @@ impl Default for DatasetConfig {
     fn default() -> Self {
         DatasetConfig {
             format_version: FORMAT_VERSION,
+            generator_revision: GENERATOR_REVISION,
             domain: Domain::Panda,
             records: 100,
             seed: 0,
@@ -123,6 +133,11 @@ impl DatasetConfig {
         let bad = |m: &str| Err(EpisodeWriteError::Config(m.to_owned()));
         if self.format_version != FORMAT_VERSION {
             return bad("format_version must be the current episode format version");
+        }
+        if self.generator_revision != GENERATOR_REVISION {
+            return bad(
+                "generator_revision must be the current one (a dataset made by another datagen revision cannot be extended)",
+            );
         }
         if self.records == 0 {
             return bad("records must be at least 1");

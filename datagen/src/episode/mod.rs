@@ -29,8 +29,8 @@ mod writer;
 pub use crate::panda::panda_aps;
 pub use antmaze::{AntEpisodes, formula_id};
 pub use dataset::{
-    DatasetConfig, FileIndex, FileTiming, PaletteChoice, Progress, RunReport, Shard, build_index,
-    file_name, generate, read_config,
+    DatasetConfig, FileIndex, FileTiming, GENERATOR_REVISION, PaletteChoice, Progress, RunReport,
+    Shard, build_index, file_name, generate, read_config,
 };
 pub use error::{EpisodeWriteError, Result};
 pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes};

@@ -9,6 +9,7 @@
 //! expert solver and the evaluation.
 
 mod generate;
+mod posture;
 mod scene;
 mod solver;
 mod tasks;

@@ -32,7 +32,9 @@
 //! Warm starts draw one of up to four gripper-down IK postures per target
 //! (found from `q0` and from perturbations of it; under a floating obstacle
 //! also postures with the hand tilted 20 degrees, which swing link 7 away
-//! from the sphere while the gripper still counts as down), and a hop whose straight
+//! from the sphere while the gripper still counts as down; when every one of
+//! them touches an obstacle, the clear goal postures of a wider search,
+//! `posture.rs`), and a hop whose straight
 //! joint-space move would carry the flange through an obstacle's predicate
 //! zone is sent round it through a via point outside the zone. During the
 //! optimisation each candidate adapts its own penalties at every check: a
@@ -41,11 +43,12 @@
 //! temperature, so the objective tracks the exact robustness it is judged by.
 //!
 //! Measured on 200 records per seed (release build): seed 0 189 solved
-//! (94.5%), seed 1 190 (95%), seed 2 188 (94%), seed 3 189 (94.5%); every
-//! family >= 87%. Most
-//! of the failures have a required target right under a floating obstacle
-//! (the gripper-down hand cannot reach it without touching the sphere) or
-//! two windows too close in time for the 1 rad/s joint-speed limit.
+//! (94.5%), seed 1 190 (95%), seed 2 189 (94.5%), seed 3 191 (95.5%); every
+//! family >= 87%. Most of the failures have a required target right under a
+//! floating obstacle, for which no collision-free gripper-down goal posture
+//! is known (`examples/panda_reach_static.rs` samples thousands and finds
+//! none, or only ones with a millimetre of clearance), or two windows too
+//! close in time for the 1 rad/s joint-speed limit.
 
 // Index loops over the seven joints and the 65 states read clearer than zips.
 #![allow(clippy::needless_range_loop)]
@@ -53,7 +56,8 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Point3, Vector3};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use vtla::robot::{
     Chain, CollisionModel, CollisionOptions, IkOptions, IkSolver, IkTarget, Obstacle,
@@ -69,7 +73,7 @@ use super::tasks::{PandaTask, goal_predicate, obstacle_predicate};
 pub const STEPS: usize = 64;
 /// Seconds per control step.
 pub const DT: f64 = 0.05;
-const DOF: usize = 7;
+pub(super) const DOF: usize = 7;
 
 /// Options of [`PandaSolver::solve`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -200,16 +204,16 @@ enum Signal {
 
 /// A Panda expert-trajectory solver: kinematics and collision geometry built once.
 pub struct PandaSolver {
-    chain: Chain,
-    collision: CollisionModel,
-    base: Pose,
-    link7: usize,
-    link8: usize,
+    pub(super) chain: Chain,
+    pub(super) collision: CollisionModel,
+    pub(super) base: Pose,
+    pub(super) link7: usize,
+    pub(super) link8: usize,
     /// Links whose origin must stay above 0.8 m (links 4..6).
     high_links: Vec<usize>,
     /// Links whose origin must stay above 0.65 m (links 2..8).
     low_links: Vec<usize>,
-    q0: [f64; DOF],
+    pub(super) q0: [f64; DOF],
 }
 
 /// A candidate's collision weight grows at most to this multiple of the
@@ -226,11 +230,17 @@ const NEAR_MISS: f64 = 0.02;
 const VIA_LIFT: f64 = 0.15;
 
 /// IK solutions per scene object, at the reach-ball centre and above it;
-/// the first of each list is the one found from `q0`.
+/// the first of each list is the one found from `q0`; for a target all of
+/// whose IK postures touch something, the clear postures of
+/// [`PandaSolver::clear_postures`] come next.
 struct Waypoints {
     at: Vec<Vec<[f64; DOF]>>,
     above: Vec<Vec<[f64; DOF]>>,
 }
+
+/// A goal posture closer than this to anything (m) counts as touching it
+/// (the swept check's resolution is 1 mm).
+const CLEAR: f64 = 2e-3;
 
 /// IK seeds per waypoint: `q0` and this many minus one perturbations.
 const IK_VARIANTS: usize = 4;
@@ -677,8 +687,34 @@ impl PandaSolver {
                 })
             })
             .collect();
+        let mut at = self.ik_waypoints(task, 0.0, &seeds);
+        // A target whose every IK posture touches something gets the
+        // postures of a wider search that clear it, right after the one
+        // found from `q0`.
+        let obstacles = Self::obstacles(&task.scene.objects);
+        for (o, postures) in task.scene.objects.iter().zip(at.iter_mut()) {
+            let clear = |q: &[f64; DOF]| self.posture_clearance(q, &obstacles) > CLEAR;
+            if o.role == ObjectRole::Obstacle || postures.iter().any(clear) {
+                continue;
+            }
+            let goal = PandaGoal {
+                centre: Vector3::from(o.centre),
+                half_size: o.size,
+            };
+            // The search draws from its own generator, keyed by the target's
+            // position (itself drawn from the record's generator), so that it
+            // leaves the record's later draws (the warm-start plans) as they
+            // would be without it.
+            let key = o
+                .centre
+                .iter()
+                .fold(0u64, |h, c| h.rotate_left(21) ^ c.to_bits());
+            let found = self.clear_postures(&goal, &obstacles, &mut ChaCha8Rng::seed_from_u64(key));
+            let at = 1.min(postures.len());
+            postures.splice(at..at, found);
+        }
         Waypoints {
-            at: self.ik_waypoints(task, 0.0, &seeds),
+            at,
             above: self.ik_waypoints(task, VIA_LIFT, &seeds),
         }
     }

@@ -1,12 +1,15 @@
 //! Dataset driver: byte-identical output for `--jobs 1` and `--jobs 2`,
-//! resume keeps complete files, a different config is refused, shards merge
+//! resume keeps complete files, a different config or generator revision is
+//! refused, shards merge
 //! into the same index.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use vtla_datagen::episode::{self, DatasetConfig, EpisodeWriteError, Shard, build_index};
+use vtla_datagen::episode::{
+    self, DatasetConfig, EpisodeWriteError, GENERATOR_REVISION, Shard, build_index,
+};
 
 fn cfg() -> DatasetConfig {
     let mut c = DatasetConfig {
@@ -116,6 +119,35 @@ fn jobs_1_and_2_give_identical_bytes_and_resume_keeps_files() {
         ),
     }
     assert_eq!(files(a.path()), fa);
+
+    // A dataset made by an earlier generator revision (its dataset.toml
+    // has another `generator_revision`, or none) is not extended either.
+    let toml = a.path().join("dataset.toml");
+    let text = std::fs::read_to_string(&toml).unwrap();
+    let line = format!("generator_revision = {GENERATOR_REVISION}\n");
+    assert!(text.contains(&line), "{text}");
+    for old in [
+        text.replace(&line, "generator_revision = 1\n"),
+        text.replace(&line, ""),
+    ] {
+        std::fs::write(&toml, &old).unwrap();
+        match run(a.path(), &c, 1, Shard::default()) {
+            Err(EpisodeWriteError::ConfigMismatch { .. }) => {}
+            r => panic!(
+                "expected a config mismatch, got {:?}",
+                r.map(|r| r.files_written)
+            ),
+        }
+    }
+    // And a config asking for another revision is refused up front.
+    let stale = DatasetConfig {
+        generator_revision: GENERATOR_REVISION - 1,
+        ..c.clone()
+    };
+    assert!(matches!(
+        stale.validate(),
+        Err(EpisodeWriteError::Config(_))
+    ));
 }
 
 #[test]

@@ -1,0 +1,299 @@
+//! Goal postures that clear the obstacles: [`PandaSolver::clear_postures`]
+//! searches for them when every IK posture of a target touches something.
+//!
+//! IK knows no obstacles. Under a floating sphere the postures it finds from
+//! `q0` put the wrist or link 7 into the sphere, while another wrist posture,
+//! a hand tilted inside the gripper-down cone, a flange point elsewhere in the
+//! reach ball, or another hand rotation (joint 7 turns the hand, which is
+//! wider than it is deep) may clear it by a few millimetres. The search
+//! samples many such goal postures, scores each by the smallest of its
+//! reach term, its gripper-down term and its clearance, and refines the best
+//! by gradient ascent on that minimum. The postures it returns are static
+//! goal configurations for the warm start; the trajectory still has to get
+//! there and away, which the optimiser and the swept check decide.
+
+// Index loops over the seven joints read clearer than zips.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::{Point3, Vector3};
+use rand::Rng;
+use vtla::robot::{IkOptions, IkSolver, IkTarget, Obstacle, OrientationGoal, Pose};
+use vtla::stl::predicate::PandaGoal;
+
+use super::solver::{DOF, PandaSolver};
+
+/// Weight of the gripper-down term (unitless) against the reach term and
+/// the clearance (both in metres) in a posture's score.
+const DOWN_WEIGHT: f64 = 0.3;
+/// Clearance terms count up to this distance (m); a posture whose score
+/// reaches it is clear enough and is not refined further.
+const ENOUGH: f64 = 0.01;
+/// Goal postures sampled per obstructed target.
+const SAMPLES: usize = 600;
+/// Best samples refined per obstructed target.
+const REFINED: usize = 16;
+/// Largest hand tilt sampled (rad); the gripper-down term allows ~0.45.
+const MAX_TILT: f64 = 0.42;
+/// Half-width of the perturbation of `q0` that seeds half of the IK solves
+/// (rad); the other half start anywhere within the joint limits.
+const SEED_JITTER: f64 = 0.8;
+
+/// A term of a posture's score with its gradient in joint space.
+type Term = (f64, [f64; DOF]);
+
+impl PandaSolver {
+    /// Static clearance of posture `q` (m, capped at `2 ENOUGH`): distance of
+    /// the arm to the obstacles and the table, and between its own links.
+    pub(super) fn posture_clearance(&self, q: &[f64; DOF], obstacles: &[Obstacle]) -> f64 {
+        let mut frames = vec![Pose::identity(); self.chain.num_links()];
+        self.posture_terms(q, None, obstacles, &mut frames)
+            .iter()
+            .map(|t| t.0)
+            .fold(2.0 * ENOUGH, f64::min)
+    }
+
+    /// Goal postures of `goal` that touch nothing, nearest to `q0` first (at
+    /// most `REFINED`; empty when the search finds none).
+    pub(super) fn clear_postures<R: Rng + ?Sized>(
+        &self,
+        goal: &PandaGoal,
+        obstacles: &[Obstacle],
+        rng: &mut R,
+    ) -> Vec<[f64; DOF]> {
+        let ik = IkSolver::new(&self.chain, IkOptions::default());
+        let inv = self.base.inverse();
+        let limits = self.chain.limits();
+        let mut frames = vec![Pose::identity(); self.chain.num_links()];
+        let centre = goal.centre + Vector3::z() * PandaGoal::HEIGHT_OFFSET;
+        let mut pool: Vec<(f64, [f64; DOF])> = Vec::new();
+        for _ in 0..SAMPLES {
+            // A flange point in the inner 80% of the reach ball (rejection
+            // sampling of the unit ball), a hand axis inside the cone.
+            let offset = loop {
+                let d = Vector3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                if d.norm() < 1.0 {
+                    break d * (0.8 * goal.half_size);
+                }
+            };
+            let tilt = rng.random_range(0.0..MAX_TILT);
+            let azimuth = rng.random_range(0.0..std::f64::consts::TAU);
+            let axis = Vector3::new(
+                tilt.sin() * azimuth.cos(),
+                tilt.sin() * azimuth.sin(),
+                -tilt.cos(),
+            );
+            let near_q0 = rng.random_bool(0.5);
+            let seed: [f64; DOF] = std::array::from_fn(|k| {
+                if near_q0 {
+                    self.q0[k] + rng.random_range(-SEED_JITTER..SEED_JITTER)
+                } else {
+                    rng.random_range(limits[k].lower..limits[k].upper)
+                }
+            });
+            let target = IkTarget {
+                link: self.link8,
+                tool_point: Point3::origin(),
+                position: inv * Point3::from(centre + offset),
+                orientation: OrientationGoal::Axis {
+                    tool: Vector3::z(),
+                    root: inv.rotation * axis,
+                },
+            };
+            let Ok(sol) = ik.solve(&target, &seed) else {
+                continue;
+            };
+            let q: [f64; DOF] = std::array::from_fn(|k| sol.q[k]);
+            if (0..DOF).any(|k| q[k] < limits[k].lower || q[k] > limits[k].upper) {
+                continue;
+            }
+            let score = Self::score(&self.posture_terms(&q, Some(goal), obstacles, &mut frames));
+            pool.push((score, q));
+        }
+        pool.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut out: Vec<(f64, [f64; DOF])> = pool
+            .into_iter()
+            .take(REFINED)
+            .map(|(_, mut q)| (self.settle(&mut q, goal, obstacles), q))
+            .filter(|(score, _)| *score > 0.0)
+            .collect();
+        // Nearest to `q0` first (by the joint that moves furthest, which sets
+        // the travel time).
+        let travel = |q: &[f64; DOF]| {
+            (0..DOF)
+                .map(|k| (q[k] - self.q0[k]).abs())
+                .fold(0.0, f64::max)
+        };
+        out.sort_by(|a, b| travel(&a.1).total_cmp(&travel(&b.1)));
+        out.into_iter().map(|(_, q)| q).collect()
+    }
+
+    /// Refines goal posture `q` in place by gradient ascent on a soft
+    /// minimum of its score terms (a step is kept only when the hard minimum
+    /// improves) and returns its final score (`> 0`: it keeps the goal and
+    /// touches nothing).
+    fn settle(&self, q: &mut [f64; DOF], goal: &PandaGoal, obstacles: &[Obstacle]) -> f64 {
+        const ITERATIONS: usize = 120;
+        // Soft-minimum sharpness (1/m).
+        const BETA: f64 = 500.0;
+        let limits = self.chain.limits();
+        let mut frames = vec![Pose::identity(); self.chain.num_links()];
+        let mut current = self.posture_terms(q, Some(goal), obstacles, &mut frames);
+        let mut score = Self::score(&current);
+        let mut step = 0.02;
+        for _ in 0..ITERATIONS {
+            if score >= ENOUGH || step < 1e-5 {
+                break;
+            }
+            let weights: Vec<f64> = current
+                .iter()
+                .map(|t| (-BETA * (t.0 - score)).exp())
+                .collect();
+            let total: f64 = weights.iter().sum();
+            let mut g = [0.0; DOF];
+            for (w, t) in weights.iter().zip(&current) {
+                for k in 0..DOF {
+                    g[k] += w / total * t.1[k];
+                }
+            }
+            let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm < 1e-12 {
+                break;
+            }
+            let trial: [f64; DOF] = std::array::from_fn(|k| {
+                (q[k] + step * g[k] / norm).clamp(limits[k].lower, limits[k].upper)
+            });
+            let next = self.posture_terms(&trial, Some(goal), obstacles, &mut frames);
+            let s = Self::score(&next);
+            if s > score {
+                (*q, current, score) = (trial, next, s);
+                step *= 1.3;
+            } else {
+                step *= 0.5;
+            }
+        }
+        score
+    }
+
+    /// The hard minimum of a posture's terms, capped at `2 ENOUGH`.
+    fn score(terms: &[Term]) -> f64 {
+        terms.iter().map(|t| t.0).fold(2.0 * ENOUGH, f64::min)
+    }
+
+    /// Score terms of posture `q` with their gradients: the reach and
+    /// gripper-down terms of `goal` (when given) and every link distance to
+    /// an obstacle, the table or another link that is below `2 ENOUGH`.
+    fn posture_terms(
+        &self,
+        q: &[f64; DOF],
+        goal: Option<&PandaGoal>,
+        obstacles: &[Obstacle],
+        frames: &mut [Pose],
+    ) -> Vec<Term> {
+        let mut out = Vec::new();
+        if self.chain.fk_into(q, frames).is_err() {
+            return vec![(f64::NEG_INFINITY, [0.0; DOF])];
+        }
+        if let Some(goal) = goal {
+            let flange = (self.base * frames[self.link8]).translation.vector;
+            let link7 = (self.base * frames[self.link7]).translation.vector;
+            let mut cols = vec![Vector3::zeros(); DOF];
+            let mut cols7 = vec![Vector3::zeros(); DOF];
+            let origin = |l: usize| Point3::from(frames[l].translation.vector);
+            self.chain
+                .point_jacobian_into(frames, self.link8, &origin(self.link8), &mut cols);
+            self.chain
+                .point_jacobian_into(frames, self.link7, &origin(self.link7), &mut cols7);
+            let rot = self.base.rotation.inverse();
+            for (term, w) in [
+                (goal.reach(&flange), 1.0),
+                (PandaGoal::down(&flange, &link7), DOWN_WEIGHT),
+            ] {
+                let (d8, d7) = (rot * term.d_flange, rot * term.d_link7);
+                out.push((
+                    w * term.value,
+                    std::array::from_fn(|k| w * (cols[k].dot(&d8) + cols7[k].dot(&d7))),
+                ));
+            }
+        }
+        for obstacle in obstacles {
+            for prox in self
+                .collision
+                .link_distances(frames, obstacle)
+                .into_iter()
+                .flatten()
+                .filter(|p| p.distance < 2.0 * ENOUGH)
+            {
+                let g = self.collision.distance_gradient(&self.chain, frames, &prox);
+                out.push((prox.distance, std::array::from_fn(|k| g[k])));
+            }
+        }
+        for prox in self.collision.self_contacts(frames, 2.0 * ENOUGH) {
+            let g = self
+                .collision
+                .self_distance_gradient(&self.chain, frames, &prox);
+            out.push((prox.distance, std::array::from_fn(|k| g[k])));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use vtla::robot::{SweepChecker, SweepOptions};
+
+    use super::*;
+
+    /// A cube under a floating sphere (the geometry of record 4 of seed 1):
+    /// the gripper-down IK posture from `q0` puts the arm into the sphere,
+    /// and every posture the search returns is checked on its own: the
+    /// goal predicate holds on its forward kinematics, and the swept check of
+    /// the held posture finds no contact with the sphere, the table or itself.
+    #[test]
+    fn clear_postures_keep_the_goal_and_touch_nothing() {
+        let solver = PandaSolver::new().unwrap();
+        let goal = PandaGoal {
+            centre: Vector3::new(0.500, -0.437, 0.653),
+            half_size: 0.033,
+        };
+        let obstacles = vec![
+            Obstacle::sphere(Point3::new(0.511, -0.397, 0.893), 0.066),
+            Obstacle::panda_table(),
+        ];
+        let chain = &solver.chain;
+        let sweep = SweepChecker::new(chain, &solver.collision, SweepOptions::default());
+        let inv = solver.base.inverse();
+        let point = goal.centre + Vector3::z() * PandaGoal::HEIGHT_OFFSET;
+        let target = IkTarget {
+            link: solver.link8,
+            tool_point: Point3::origin(),
+            position: inv * Point3::from(point),
+            orientation: OrientationGoal::gripper_down(),
+        };
+        let ik = IkSolver::new(chain, IkOptions::default())
+            .solve(&target, &solver.q0)
+            .unwrap();
+        assert!(ik.position_error < 1e-3);
+        let plain = sweep
+            .check(&[ik.q.clone(), ik.q.clone()], &obstacles)
+            .unwrap();
+        assert!(
+            plain.first_hit.is_some(),
+            "the test needs an obstructed goal"
+        );
+
+        let found = solver.clear_postures(&goal, &obstacles, &mut ChaCha8Rng::seed_from_u64(2));
+        assert!(!found.is_empty());
+        let limits = chain.limits();
+        for q in &found {
+            assert!((0..DOF).all(|k| q[k] >= limits[k].lower && q[k] <= limits[k].upper));
+            let frames = chain.fk(q).unwrap();
+            let at = |l: usize| (solver.base * frames[l]).translation.vector;
+            assert!(goal.value(&at(solver.link8), &at(solver.link7)) > 0.0);
+            let report = sweep.check(&[q.to_vec(), q.to_vec()], &obstacles).unwrap();
+            assert!(report.first_hit.is_none(), "{:?}", report.first_hit);
+            assert!(report.min_distance > 0.0);
+        }
+    }
+}
