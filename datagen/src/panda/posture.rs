@@ -42,14 +42,24 @@ const SEED_JITTER: f64 = 0.8;
 type Term = (f64, [f64; DOF]);
 
 impl PandaSolver {
-    /// Static clearance of posture `q` (m, capped at `2 ENOUGH`): distance of
-    /// the arm to the obstacles and the table, and between its own links.
+    /// Static clearance of posture `q` (m): distance of the arm to the
+    /// obstacles and the table, and between its own links.
     pub(super) fn posture_clearance(&self, q: &[f64; DOF], obstacles: &[Obstacle]) -> f64 {
-        let mut frames = vec![Pose::identity(); self.chain.num_links()];
-        self.posture_terms(q, None, obstacles, &mut frames)
+        let Ok(frames) = self.chain.fk(q) else {
+            return f64::NEG_INFINITY;
+        };
+        let own = self
+            .collision
+            .self_distance(&frames)
+            .map_or(f64::INFINITY, |p| p.distance);
+        obstacles
             .iter()
-            .map(|t| t.0)
-            .fold(2.0 * ENOUGH, f64::min)
+            .map(|o| {
+                self.collision
+                    .distance(&frames, o)
+                    .map_or(f64::NEG_INFINITY, |p| p.distance)
+            })
+            .fold(own, f64::min)
     }
 
     /// Goal postures of `goal` that touch nothing, nearest to `q0` first (at
@@ -106,7 +116,7 @@ impl PandaSolver {
             if (0..DOF).any(|k| q[k] < limits[k].lower || q[k] > limits[k].upper) {
                 continue;
             }
-            let score = Self::score(&self.posture_terms(&q, Some(goal), obstacles, &mut frames));
+            let score = Self::score(&self.posture_terms(&q, goal, obstacles, &mut frames));
             pool.push((score, q));
         }
         pool.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -137,7 +147,7 @@ impl PandaSolver {
         const BETA: f64 = 500.0;
         let limits = self.chain.limits();
         let mut frames = vec![Pose::identity(); self.chain.num_links()];
-        let mut current = self.posture_terms(q, Some(goal), obstacles, &mut frames);
+        let mut current = self.posture_terms(q, goal, obstacles, &mut frames);
         let mut score = Self::score(&current);
         let mut step = 0.02;
         for _ in 0..ITERATIONS {
@@ -162,7 +172,7 @@ impl PandaSolver {
             let trial: [f64; DOF] = std::array::from_fn(|k| {
                 (q[k] + step * g[k] / norm).clamp(limits[k].lower, limits[k].upper)
             });
-            let next = self.posture_terms(&trial, Some(goal), obstacles, &mut frames);
+            let next = self.posture_terms(&trial, goal, obstacles, &mut frames);
             let s = Self::score(&next);
             if s > score {
                 (*q, current, score) = (trial, next, s);
@@ -180,12 +190,12 @@ impl PandaSolver {
     }
 
     /// Score terms of posture `q` with their gradients: the reach and
-    /// gripper-down terms of `goal` (when given) and every link distance to
+    /// gripper-down terms of `goal` and every link distance to
     /// an obstacle, the table or another link that is below `2 ENOUGH`.
     fn posture_terms(
         &self,
         q: &[f64; DOF],
-        goal: Option<&PandaGoal>,
+        goal: &PandaGoal,
         obstacles: &[Obstacle],
         frames: &mut [Pose],
     ) -> Vec<Term> {
@@ -193,27 +203,17 @@ impl PandaSolver {
         if self.chain.fk_into(q, frames).is_err() {
             return vec![(f64::NEG_INFINITY, [0.0; DOF])];
         }
-        if let Some(goal) = goal {
-            let flange = (self.base * frames[self.link8]).translation.vector;
-            let link7 = (self.base * frames[self.link7]).translation.vector;
-            let mut cols = vec![Vector3::zeros(); DOF];
-            let mut cols7 = vec![Vector3::zeros(); DOF];
-            let origin = |l: usize| Point3::from(frames[l].translation.vector);
-            self.chain
-                .point_jacobian_into(frames, self.link8, &origin(self.link8), &mut cols);
-            self.chain
-                .point_jacobian_into(frames, self.link7, &origin(self.link7), &mut cols7);
-            let rot = self.base.rotation.inverse();
-            for (term, w) in [
-                (goal.reach(&flange), 1.0),
-                (PandaGoal::down(&flange, &link7), DOWN_WEIGHT),
-            ] {
-                let (d8, d7) = (rot * term.d_flange, rot * term.d_link7);
-                out.push((
-                    w * term.value,
-                    std::array::from_fn(|k| w * (cols[k].dot(&d8) + cols7[k].dot(&d7))),
-                ));
-            }
+        let flange = (self.base * frames[self.link8]).translation.vector;
+        let link7 = (self.base * frames[self.link7]).translation.vector;
+        let mut cols = vec![Vector3::zeros(); DOF];
+        let mut cols7 = vec![Vector3::zeros(); DOF];
+        self.goal_jacobians(frames, &mut cols, &mut cols7);
+        for (term, w) in [
+            (goal.reach(&flange), 1.0),
+            (PandaGoal::down(&flange, &link7), DOWN_WEIGHT),
+        ] {
+            let g = self.joint_gradient(&cols, &cols7, &term.d_flange, &term.d_link7);
+            out.push((w * term.value, g.map(|x| w * x)));
         }
         for obstacle in obstacles {
             for prox in self

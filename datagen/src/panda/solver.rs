@@ -823,6 +823,36 @@ impl PandaSolver {
         Some((point, axis))
     }
 
+    /// Jacobian columns (root frame) of the flange and link-7 origins at
+    /// `frames` (from [`Chain::fk_into`]), for [`Self::joint_gradient`].
+    pub(super) fn goal_jacobians(
+        &self,
+        frames: &[Pose],
+        cols: &mut [Vector3<f64>],
+        cols7: &mut [Vector3<f64>],
+    ) {
+        let origin = |l: usize| Point3::from(frames[l].translation.vector);
+        self.chain
+            .point_jacobian_into(frames, self.link8, &origin(self.link8), cols);
+        self.chain
+            .point_jacobian_into(frames, self.link7, &origin(self.link7), cols7);
+    }
+
+    /// The joint-space gradient of a term whose derivatives with respect to
+    /// the flange and link-7 origins (world frame) are `d_flange`, `d_link7`;
+    /// `cols`, `cols7` from [`Self::goal_jacobians`].
+    pub(super) fn joint_gradient(
+        &self,
+        cols: &[Vector3<f64>],
+        cols7: &[Vector3<f64>],
+        d_flange: &Vector3<f64>,
+        d_link7: &Vector3<f64>,
+    ) -> [f64; DOF] {
+        let rot = self.base.rotation.inverse();
+        let (d8, d7) = (rot * d_flange, rot * d_link7);
+        std::array::from_fn(|k| cols[k].dot(&d8) + cols7[k].dot(&d7))
+    }
+
     /// Loss and gradient with respect to `raw` of one candidate.
     #[allow(clippy::too_many_arguments)]
     fn loss_and_grad(
@@ -865,22 +895,9 @@ impl PandaSolver {
             if self.chain.fk_into(&ws.q[t], frames).is_err() {
                 continue;
             }
-            let flange_root = frames[self.link8].translation.vector;
-            let link7_root = frames[self.link7].translation.vector;
             let flange = (self.base * frames[self.link8]).translation.vector;
             let link7 = (self.base * frames[self.link7]).translation.vector;
-            self.chain.point_jacobian_into(
-                frames,
-                self.link8,
-                &Point3::from(flange_root),
-                &mut cols,
-            );
-            self.chain.point_jacobian_into(
-                frames,
-                self.link7,
-                &Point3::from(link7_root),
-                &mut cols7,
-            );
+            self.goal_jacobians(frames, &mut cols, &mut cols7);
             for (p, s) in signals.iter().enumerate() {
                 let (h, d8, d7) = match s {
                     Signal::Reach(goal) => {
@@ -897,9 +914,7 @@ impl PandaSolver {
                     }
                 };
                 values[p * n + t] = h;
-                let rot = self.base.rotation;
-                let (d8, d7) = (rot.inverse() * d8, rot.inverse() * d7);
-                ws.dh[p * n + t] = std::array::from_fn(|k| cols[k].dot(&d8) + cols7[k].dot(&d7));
+                ws.dh[p * n + t] = self.joint_gradient(&cols, &cols7, &d8, &d7);
                 // Every step inside an obstacle's zone is pushed out at once
                 // (the smooth minimum alone only pushes the worst steps).
                 if matches!(s, Signal::Obstacle(..)) && t > 0 && h > -cfg.zone_margin {
