@@ -9,6 +9,8 @@
 //! finite-difference ascent on min(reach, 0.3 down, clearance - 1 mm).
 //! A refined score <= 0 for a target the formula requires says that no
 //! collision-free goal posture was found (evidence, not a proof).
+//! The record's task is drawn under the reference rules alone (as
+//! `REFERENCE_SCENES=1` in `panda_solve`), without the blocked-target rule.
 //! `cargo run --release -p vtla-datagen --example panda_reach_static -- SEED RECORD [SAMPLES]`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

@@ -7,13 +7,18 @@
 //! record `i` and also prints its scene and each target's best goal value;
 //! `RECORDS=i,j,..` solves only those; `EACH_TARGET=1` (with `RECORD`) also
 //! tries to reach each target alone (any time, obstacles kept); `CFG='restarts = 30'` overrides
-//! solver options (TOML, the `[panda.solver]` keys of a dataset config).
+//! solver options (TOML, the `[panda.solver]` keys of a dataset config);
+//! `REFERENCE_SCENES=1` samples without the blocked-target rule.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
 
 use rayon::prelude::*;
-use vtla_datagen::panda::{PandaSolver, PandaTask, SceneConfig, Skeleton, SolverConfig};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use vtla_datagen::panda::{
+    PandaSolver, PandaTask, SceneConfig, Skeleton, SolverConfig, sample_record_task,
+};
 use vtla_datagen::seed::record_rng;
 
 fn main() {
@@ -28,14 +33,20 @@ fn main() {
         .ok()
         .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect());
     let only: Option<u64> = std::env::var("RECORD").ok().and_then(|s| s.parse().ok());
+    let rejected = AtomicUsize::new(0);
     let results: Vec<(usize, bool, f64, String)> = (0..n)
         .into_par_iter()
         .filter(|i| only.is_none_or(|o| o == *i))
         .filter(|i| records.as_ref().is_none_or(|r| r.contains(i)))
         .map(|i| {
             let mut rng = record_rng(seed, i);
-            let task =
-                PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None).unwrap();
+            let scene_cfg = SceneConfig {
+                reject_blocked_targets: std::env::var_os("REFERENCE_SCENES").is_none(),
+                ..SceneConfig::default()
+            };
+            let checked = sample_record_task(&solver, &skeleton, &scene_cfg, &mut rng).unwrap();
+            rejected.fetch_add(checked.rejected_scenes as usize, Ordering::Relaxed);
+            let task = checked.task;
             let t0 = Instant::now();
             let rep = solver.solve(&task, &cfg, &mut rng);
             let mut line = format!(
@@ -170,7 +181,9 @@ fn main() {
     times.sort_by(f64::total_cmp);
     let solved: u32 = fam.iter().map(|f| f[1]).sum();
     println!(
-        "solved {solved}/{n}; per family [records, solved]: {fam:?}; median {:.2}s",
-        times[times.len() / 2]
+        "solved {solved}/{n}; per family [records, solved]: {fam:?}; median {:.2}s; \
+         {} scenes redrawn by the blocked-target rule",
+        times[times.len() / 2],
+        rejected.load(Ordering::Relaxed)
     );
 }

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use vtla::palette::Palette;
 use vtla_datagen::antmaze::{Family as AntFamily, Maze, TaskPlan};
-use vtla_datagen::panda::{PandaTask, SceneConfig, Skeleton};
+use vtla_datagen::panda::{PandaSolver, SceneConfig, Skeleton, sample_record_task};
 use vtla_datagen::render::{
     ContactSheet, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RASTER_SIZE,
     TableScene, write_png,
@@ -63,8 +63,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let tile = match args.domain {
         Domain::Panda => {
             let skeleton = Skeleton::panda_q0().context("building the arm skeleton at q0")?;
-            let task = PandaTask::sample(&mut rng, &SceneConfig::default(), &skeleton, None)
-                .context("sampling the Panda scene")?;
+            let solver = PandaSolver::new().context("building the Panda solver")?;
+            let task = sample_record_task(&solver, &skeleton, &SceneConfig::default(), &mut rng)
+                .context("sampling the Panda scene")?
+                .task;
             tracing::info!(formula = %task.text(), "record");
             let config = PandaRenderConfig {
                 width: args.size,

@@ -22,11 +22,14 @@ pub struct RecordTally {
     pub demos: u64,
     /// Why the record has none (`None` when solved).
     pub failure: Option<String>,
+    /// Scenes the record's sampler redrew under a rule beyond the
+    /// reference's (Panda: the blocked-target rule; 0 for AntMaze).
+    pub rejected_scenes: u64,
 }
 
 /// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"records",
 /// "solved"}, ...}, "failures": {reason: count}, "seconds_per_record",
-/// "median_record_seconds"}`.
+/// "median_record_seconds", "rejected_scenes"}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Records generated.
@@ -50,6 +53,11 @@ pub struct Summary {
     /// when not measured.
     #[serde(default)]
     pub median_record_seconds: f64,
+    /// Scenes redrawn, over all records, because they broke a rule beyond
+    /// the reference's (Panda: a target blocked by obstacles, see
+    /// `SceneConfig::reject_blocked_targets`; always 0 for AntMaze).
+    #[serde(default)]
+    pub rejected_scenes: u64,
 }
 
 impl Summary {
@@ -64,8 +72,10 @@ impl Summary {
             .collect();
         let (mut records, mut solved, mut demos) = (0, 0, 0);
         let mut failures = BTreeMap::new();
+        let mut rejected_scenes = 0;
         for t in tallies {
             records += 1;
+            rejected_scenes += t.rejected_scenes;
             demos += t.demos;
             let e = per_family.entry(t.family.to_string()).or_default();
             e.records += 1;
@@ -89,6 +99,7 @@ impl Summary {
                 0.0
             },
             median_record_seconds: 0.0,
+            rejected_scenes,
         }
     }
 

@@ -326,6 +326,63 @@ impl Formula {
         }
     }
 
+    /// Whether every trace that satisfies the formula (at `t = 0`) has
+    /// predicate `pred` true at some step: the formula with `pred` false at
+    /// every step is false under three-valued logic, every other predicate
+    /// unknown. Sound, not complete (`true` is a proof, `false` may miss a
+    /// requirement): a constant sub-formula stays constant under `F` (false
+    /// and true alike), under `G` when false only if the window starts at
+    /// the step itself (`G[0,b]`, never empty), and `U` is false when either
+    /// side is. E.g. `F p`, `G[0,5] p`, `p U q`, `(F p | F q) & F p` require
+    /// `p`; `F p | F q`, `!p U q` do not; `G[1,5] p` is not counted (its
+    /// window is empty at the trace's last step).
+    pub fn requires(&self, pred: &str) -> bool {
+        self.without(pred) == Some(false)
+    }
+
+    /// Three-valued value of the formula with `pred` false everywhere:
+    /// `Some(v)` when it is `v` at every step, `None` when unknown.
+    fn without(&self, pred: &str) -> Option<bool> {
+        match self {
+            Formula::True => Some(true),
+            Formula::False => Some(false),
+            Formula::Pred { name } => (name == pred).then_some(false),
+            Formula::Not { arg } => arg.without(pred).map(|v| !v),
+            Formula::And { args } => Self::absorbing(args, pred, false),
+            Formula::Or { args } => Self::absorbing(args, pred, true),
+            // The max over a window of a false constant, or over an empty one
+            // (-inf), is false; a true one is true only where the window is
+            // not empty: unknown.
+            Formula::Eventually { arg, .. } => arg.without(pred).filter(|v| !v),
+            // The min over a window of a true constant (or an empty window) is
+            // true; of a false one, false when the window holds `t` itself.
+            Formula::Always { interval, arg } => match arg.without(pred) {
+                Some(true) => Some(true),
+                Some(false) if interval.a() == 0 => Some(false),
+                _ => None,
+            },
+            // Both sides hold at `t'`, and the left one from `t` on.
+            Formula::Until { left, right, .. } => {
+                let never = |f: &Formula| f.without(pred) == Some(false);
+                (never(left) || never(right)).then_some(false)
+            }
+        }
+    }
+
+    /// Three-valued AND (`dominant = false`) or OR (`true`) of `args`
+    /// under [`Self::without`]: `dominant` if any argument is, the other value
+    /// if all are, else unknown.
+    fn absorbing(args: &[Formula], pred: &str, dominant: bool) -> Option<bool> {
+        let vals: Vec<Option<bool>> = args.iter().map(|a| a.without(pred)).collect();
+        if vals.contains(&Some(dominant)) {
+            Some(dominant)
+        } else if vals.iter().all(|v| *v == Some(!dominant)) {
+            Some(!dominant)
+        } else {
+            None
+        }
+    }
+
     /// The time horizon: the number of steps after `t = 0` the formula can look
     /// at (sum of upper bounds along the deepest path). A trace of
     /// `horizon() + 1` samples has no clipped windows at `t = 0`.

@@ -129,6 +129,21 @@ proptest! {
         prop_assert_eq!(got32, expect32);
     }
 
+    /// `requires("a")` is a proof: with `a` false at every step, the
+    /// definition gives no positive robustness at `t = 0`, whatever the
+    /// other signals (several random ones per formula).
+    #[test]
+    fn requires_is_sound(f in arb_formula(), seed in any::<u64>(), n in 1usize..16) {
+        if f.requires("a") {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            for _ in 0..16 {
+                let mut sig = random_signals(&mut rng, n);
+                sig.insert("a".into(), vec![-1.0; n]);
+                prop_assert!(naive(&f, &sig, 0, n) <= 0.0, "{} satisfied without a", f);
+            }
+        }
+    }
+
     #[test]
     fn smooth_tends_to_exact(f in arb_formula(), seed in any::<u64>(), n in 1usize..20) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -436,4 +451,44 @@ fn redundant_branches_need_a_site() {
     };
     assert_eq!(args.len(), 5);
     assert!(args[2..].iter().all(|a| a == &args[0] || a == &args[1]));
+}
+
+/// The documented examples of `Formula::requires`, decided by the definition:
+/// over a 6-step trace with `a` false throughout, no Boolean signal `b`
+/// satisfies a formula that requires `a`, and some `b` satisfies each of the
+/// others, except `G[1,5] a`, which the sound-but-incomplete rule does not
+/// count (on a 6-step trace it does need `a`).
+#[test]
+fn requires_decides_the_documented_examples() {
+    let n = 6;
+    let satisfiable_without_a = |f: &Formula| {
+        (0..1u32 << n).any(|bits| {
+            let b = (0..n)
+                .map(|t| if bits >> t & 1 == 1 { 1.0 } else { -1.0 })
+                .collect();
+            let sig = BTreeMap::from([("a".to_owned(), vec![-1.0; n]), ("b".to_owned(), b)]);
+            naive(f, &sig, 0, n) > 0.0
+        })
+    };
+    for (text, requires) in [
+        ("F[0,5] a", true),
+        ("G[0,5] a", true),
+        ("a U[0,5] b", true),
+        ("(F[0,5] a | F[0,5] b) & F[0,5] a", true),
+        ("F[0,3] G[0,2] a & G[0,5] !b", true),
+        ("F[0,5] a | F[0,5] b", false),
+        ("!a U[0,5] b", false),
+        ("G[1,5] a", false),
+        ("!a", false),
+        ("G[0,5] !a & F[0,5] b", false),
+    ] {
+        let f: Formula = text.parse().unwrap();
+        assert_eq!(f.requires("a"), requires, "{text}");
+        let incomplete = text == "G[1,5] a";
+        assert_eq!(
+            satisfiable_without_a(&f),
+            !requires && !incomplete,
+            "{text}"
+        );
+    }
 }

@@ -194,6 +194,7 @@ pub fn summarize(outcomes: &[Outcome], seconds: f64) -> Summary {
         family: o.family.code() as u8,
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
         failure: o.failure.map(failure_name),
+        rejected_scenes: 0,
     });
     Summary::new(tallies, Family::ALL.len() as u8, seconds)
 }

@@ -80,8 +80,9 @@ impl Default for AntSettings {
 /// renderers): bumped by every change that makes datagen write different
 /// records for the same config, so that resuming a dataset made by another
 /// revision is refused instead of mixing the two. Revision 2: the Panda
-/// solver's clear-posture search for obstructed targets.
-pub const GENERATOR_REVISION: u32 = 2;
+/// solver's clear-posture search for obstructed targets. Revision 3: the
+/// Panda blocked-target scene rule (`panda.scene.reject_blocked_targets`).
+pub const GENERATOR_REVISION: u32 = 3;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -256,6 +257,9 @@ pub struct TallyEntry {
     pub demos: u64,
     /// Failure reason.
     pub failure: Option<String>,
+    /// Scenes redrawn by the Panda blocked-target rule before this record's.
+    #[serde(default)]
+    pub rejected_scenes: u64,
 }
 
 /// `episodes-NNNNN.json`: the index entries and tallies of one file.
@@ -420,6 +424,7 @@ pub fn generate(
                         family: o.family.map_or(u8::MAX, panda::Family::code),
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.clone(),
+                        rejected_scenes: u64::from(o.rejected_scenes),
                     },
                     |o| o.record.as_ref(),
                     |r| Written {
@@ -467,6 +472,7 @@ pub fn generate(
                         family: o.family.code() as u8,
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(failure_name),
+                        rejected_scenes: 0,
                     },
                     |o| o.record.as_ref(),
                     |r| Written {
@@ -668,6 +674,7 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
             family: t.family,
             demos: t.demos,
             failure: t.failure,
+            rejected_scenes: t.rejected_scenes,
         }),
         4,
         seconds,

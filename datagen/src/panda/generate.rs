@@ -1,4 +1,6 @@
-//! [`generate`]: Panda records in parallel, each from `record_rng(seed, i)`.
+//! [`generate`]: Panda records in parallel, each from `record_rng(seed, i)`;
+//! [`sample_record_task`]: the task of a record, which every command that
+//! shows a record (generation, `datagen render`) draws the same way.
 
 use std::time::Instant;
 
@@ -9,7 +11,7 @@ use vtla::stl::Formula;
 
 use super::scene::{SceneConfig, Skeleton};
 use super::solver::{Demonstration, PandaSolver, SolverConfig};
-use super::tasks::{Family, PandaTask};
+use super::tasks::{CheckedTask, Family, PandaTask, TaskError};
 use crate::seed::record_rng;
 use crate::summary::{RecordTally, Summary};
 
@@ -55,6 +57,23 @@ pub struct PandaOutcome {
     pub record: Option<PandaRecord>,
     /// Why not.
     pub failure: Option<String>,
+    /// Scenes the blocked-target rule redrew before this record's.
+    pub rejected_scenes: u32,
+}
+
+/// Draws a record's task from its generator `rng`: [`PandaTask::sample_checked`]
+/// with the blocked-target rule (no required target may be blocked,
+/// [`PandaSolver::required_blocked_target`]) when `cfg.reject_blocked_targets`,
+/// else the reference rules alone.
+pub fn sample_record_task<R: rand::Rng + ?Sized>(
+    solver: &PandaSolver,
+    skeleton: &Skeleton,
+    cfg: &SceneConfig,
+    rng: &mut R,
+) -> Result<CheckedTask, TaskError> {
+    PandaTask::sample_checked(rng, cfg, skeleton, None, |task| {
+        !cfg.reject_blocked_targets || solver.required_blocked_target(task).is_none()
+    })
 }
 
 /// Makes record `index`.
@@ -66,14 +85,19 @@ pub fn generate_record(
     index: u64,
 ) -> PandaOutcome {
     let mut rng = record_rng(seed, index);
-    let task = match PandaTask::sample(&mut rng, &cfg.scene, skeleton, None) {
-        Ok(t) => t,
+    let (task, rejected_scenes) = match sample_record_task(solver, skeleton, &cfg.scene, &mut rng) {
+        Ok(t) => (t.task, t.rejected_scenes),
         Err(e) => {
+            let rejected_scenes = match e {
+                TaskError::Rejected { scenes } => scenes,
+                _ => 0,
+            };
             return PandaOutcome {
                 index,
                 family: None,
                 record: None,
                 failure: Some(format!("scene: {e}")),
+                rejected_scenes,
             };
         }
     };
@@ -93,6 +117,7 @@ pub fn generate_record(
             family: Some(task.family),
             record: None,
             failure: Some(format!("unsolved_{why}")),
+            rejected_scenes,
         };
     }
     PandaOutcome {
@@ -109,6 +134,7 @@ pub fn generate_record(
             demos: report.demos,
         }),
         failure: None,
+        rejected_scenes,
     }
 }
 
@@ -137,6 +163,7 @@ pub fn generate(
         family: o.family.map_or(u8::MAX, Family::code),
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
         failure: o.failure.clone(),
+        rejected_scenes: u64::from(o.rejected_scenes),
     });
     let summary =
         Summary::new(tallies, 4, t0.elapsed().as_secs_f64()).with_record_seconds(record_s);

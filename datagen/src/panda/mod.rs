@@ -4,7 +4,9 @@
 //!
 //! Data flow: `(seed, record)` -> [`crate::seed::record_rng`] -> task skeleton
 //! (family, formula shape, how many targets and which sit under OR nodes) ->
-//! scene objects placed with rejection -> formula with object identities ->
+//! scene objects placed with rejection -> formula with object identities
+//! (redrawn while it requires a blocked target,
+//! [`PandaSolver::required_blocked_target`]) ->
 //! [`vtla::stl::TaskGraph`] for the model and predicate geometry for the
 //! expert solver and the evaluation.
 
@@ -14,7 +16,11 @@ mod scene;
 mod solver;
 mod tasks;
 
-pub use generate::{PandaConfig, PandaOutcome, PandaRecord, generate, generate_record};
+pub use generate::{
+    PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
+};
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 pub use solver::{DT, Demonstration, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig};
-pub use tasks::{Family, PandaTask, TaskError, goal_predicate, obstacle_predicate, panda_aps};
+pub use tasks::{
+    CheckedTask, Family, PandaTask, TaskError, goal_predicate, obstacle_predicate, panda_aps,
+};

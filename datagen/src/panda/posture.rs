@@ -16,11 +16,14 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::{Point3, Vector3};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use vtla::robot::{IkOptions, IkSolver, IkTarget, Obstacle, OrientationGoal, Pose};
+use vtla::scene::{ObjectRole, SceneObject};
 use vtla::stl::predicate::PandaGoal;
 
 use super::solver::{DOF, PandaSolver};
+use super::tasks::{PandaTask, goal_predicate};
 
 /// Weight of the gripper-down term (unitless) against the reach term and
 /// the clearance (both in metres) in a posture's score.
@@ -41,6 +44,13 @@ const SEED_JITTER: f64 = 0.8;
 /// A term of a posture's score with its gradient in joint space.
 type Term = (f64, [f64; DOF]);
 
+/// Seed of a target's own search generator: the bits of its centre.
+fn search_key(o: &SceneObject) -> u64 {
+    o.centre
+        .iter()
+        .fold(0u64, |h, c| h.rotate_left(21) ^ c.to_bits())
+}
+
 impl PandaSolver {
     /// Static clearance of posture `q` (m): distance of the arm to the
     /// obstacles and the table, and between its own links.
@@ -60,6 +70,57 @@ impl PandaSolver {
                     .map_or(f64::NEG_INFINITY, |p| p.distance)
             })
             .fold(own, f64::min)
+    }
+
+    /// Whether target `o` of the scene `objects` is *blocked*: gripper-down
+    /// IK reaches its goal (obstacles ignored), yet every posture it finds,
+    /// and every posture of the wider search of [`Self::clear_postures`],
+    /// touches an obstacle, the table or the arm itself. A target out of the
+    /// arm's reach is not blocked (targets under OR nodes may lie anywhere on
+    /// the table). Deterministic: every draw comes from generators keyed by
+    /// the target's position, so the answer is a function of the scene alone.
+    pub fn is_blocked(&self, o: &SceneObject, objects: &[SceneObject]) -> bool {
+        if o.role == ObjectRole::Obstacle {
+            return false;
+        }
+        let obstacles = Self::obstacles(objects);
+        let seeds = self.ik_seeds(&mut ChaCha8Rng::seed_from_u64(search_key(o)));
+        let postures = self.target_postures(o, objects, 0.0, &seeds);
+        !postures.is_empty()
+            && !self.any_clear(&postures, &obstacles)
+            && self.clear_postures_of(o, &obstacles).is_empty()
+    }
+
+    /// The first target that `task`'s formula requires
+    /// ([`Formula::requires`](vtla::stl::Formula::requires): no satisfying
+    /// trace avoids its goal) and that [`Self::is_blocked`]: a task no
+    /// trajectory of the real arm can satisfy (up to the search's reach).
+    pub fn required_blocked_target(&self, task: &PandaTask) -> Option<u32> {
+        let objects = &task.scene.objects;
+        task.scene
+            .targets()
+            .find(|o| task.formula.requires(&goal_predicate(o.id)) && self.is_blocked(o, objects))
+            .map(|o| o.id)
+    }
+
+    /// [`Self::clear_postures`] of target `o`'s goal, drawn from a generator
+    /// of its own keyed by the target's position (itself drawn from the
+    /// record's generator): the search leaves the record's later draws (the
+    /// warm-start plans) as they would be without it.
+    pub(super) fn clear_postures_of(
+        &self,
+        o: &SceneObject,
+        obstacles: &[Obstacle],
+    ) -> Vec<[f64; DOF]> {
+        let goal = PandaGoal {
+            centre: Vector3::from(o.centre),
+            half_size: o.size,
+        };
+        self.clear_postures(
+            &goal,
+            obstacles,
+            &mut ChaCha8Rng::seed_from_u64(search_key(o)),
+        )
     }
 
     /// Goal postures of `goal` that touch nothing, nearest to `q0` first (at
@@ -243,6 +304,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use vtla::robot::{SweepChecker, SweepOptions};
 
+    use super::super::{Family, PandaScene};
     use super::*;
 
     /// A cube under a floating sphere (the geometry of record 4 of seed 1):
@@ -295,5 +357,88 @@ mod tests {
             assert!(report.first_hit.is_none(), "{:?}", report.first_hit);
             assert!(report.min_distance > 0.0);
         }
+    }
+
+    fn cube(id: u32, centre: [f64; 3], a: f64) -> SceneObject {
+        SceneObject {
+            id,
+            role: ObjectRole::Target,
+            shape: vtla::scene::Shape::Cube,
+            centre,
+            size: a,
+        }
+    }
+
+    fn sphere(id: u32, centre: [f64; 3], r: f64) -> SceneObject {
+        SceneObject {
+            id,
+            role: ObjectRole::Obstacle,
+            shape: vtla::scene::Shape::Sphere,
+            centre,
+            size: r,
+        }
+    }
+
+    /// A target is blocked exactly when it is within reach and every goal
+    /// posture touches something, by closed-form geometry:
+    /// - cube `a = 0.03` on the table at `c`, goal point `p = c + 0.1 z`; a
+    ///   sphere of radius 0.06 centred at `p + 0.05 z`. Any goal posture has
+    ///   its flange within `a` of `p` and `u` (flange -> link 7) with
+    ///   `u_z >= 0.9`, so the point `P = flange + 0.05 u`, on the axis of
+    ///   link 7's collision cylinder (which runs from the flange 0.055 m up
+    ///   that axis), is within `a + 0.05 |u - z| <= 0.03 + 0.05 sqrt(0.2) =
+    ///   0.0524 < 0.06` of the centre: inside the sphere, always a contact;
+    /// - the same cube with no obstacle is reached by an IK posture that the
+    ///   swept check finds clear (checked here): not blocked;
+    /// - a cube at (0.85, 0.70) is 1.12 m from the shoulder (joint 2 at
+    ///   z = 0.933), farther than the arm's longest reach from there,
+    ///   `|(0.316, 0.0825)| + |(0.384, 0.0825)| + 0.088 + 0.107 = 0.914` m:
+    ///   out of reach, so not blocked whatever is above it.
+    #[test]
+    fn blocked_targets_are_reachable_ones_every_goal_posture_of_which_touches() {
+        let solver = PandaSolver::new().unwrap();
+        let c = [0.5, 0.0, 0.65];
+        let p = [c[0], c[1], c[2] + PandaGoal::HEIGHT_OFFSET];
+        let near = cube(2, c, 0.03);
+        let lid = sphere(5, [p[0], p[1], p[2] + 0.05], 0.06);
+        assert!(solver.is_blocked(&near, &[near.clone(), lid.clone()]));
+        assert!(!solver.is_blocked(&lid, &[near.clone(), lid.clone()]));
+
+        // Free: an independent IK posture reaches the goal and touches nothing.
+        assert!(!solver.is_blocked(&near, std::slice::from_ref(&near)));
+        let chain = &solver.chain;
+        let target = IkTarget {
+            link: solver.link8,
+            tool_point: Point3::origin(),
+            position: solver.base.inverse() * Point3::from(p),
+            orientation: OrientationGoal::gripper_down(),
+        };
+        let ik = IkSolver::new(chain, IkOptions::default())
+            .solve(&target, &solver.q0)
+            .unwrap();
+        let sweep = SweepChecker::new(chain, &solver.collision, SweepOptions::default());
+        let report = sweep
+            .check(&[ik.q.clone(), ik.q.clone()], &[Obstacle::panda_table()])
+            .unwrap();
+        assert!(ik.position_error < 1e-3 && report.first_hit.is_none());
+
+        // Out of reach: not blocked, with or without a lid.
+        let far = cube(1, [0.85, 0.70, 0.65], 0.03);
+        let lid_far = sphere(5, [0.85, 0.70, 0.80], 0.06);
+        assert!(!solver.is_blocked(&far, &[far.clone(), lid_far]));
+
+        // A task needs a blocked target unless an OR branch avoids it.
+        let scene = PandaScene {
+            objects: vec![near, far, lid],
+        };
+        let task = |text: &str| PandaTask {
+            family: Family::AndOr,
+            formula: text.parse().unwrap(),
+            scene: scene.clone(),
+        };
+        let needs = task("F[0,64] goal_O2 & G[0,64] !obs_O5");
+        assert_eq!(solver.required_blocked_target(&needs), Some(2));
+        let avoids = task("(F[0,64] goal_O2 | F[0,64] goal_O1) & G[0,64] !obs_O5");
+        assert_eq!(solver.required_blocked_target(&avoids), None);
     }
 }

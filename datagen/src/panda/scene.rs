@@ -62,6 +62,18 @@ pub struct SceneConfig {
     /// Object draws in all before giving up: each object is redrawn up to 100
     /// times, and the scene restarted when one does not fit (default: 1000).
     pub max_attempts: usize,
+    /// Redraw the scene of a task that requires a *blocked* target (default:
+    /// true). A target is blocked when the arm reaches it gripper-down with
+    /// the obstacles ignored, but no goal posture found reaches it without
+    /// touching an obstacle, the table or itself (in practice a cube under a
+    /// floating sphere, where the wrist would have to be inside the sphere);
+    /// the task requires it when no satisfying trace avoids its goal (an OR
+    /// branch may avoid it). Not a reference rule: the reference keeps such
+    /// tasks, its skeleton of points does not see the contact, and with the
+    /// real arm geometry about 3% of its records are then unsolvable. The
+    /// redraw keeps the template and the obstacle count. `false` gives the
+    /// reference distribution. See `PandaSolver::required_blocked_target`.
+    pub reject_blocked_targets: bool,
 }
 
 impl Default for SceneConfig {
@@ -80,6 +92,7 @@ impl Default for SceneConfig {
             min_gap: 0.01,
             skeleton_clearance: 0.3,
             max_attempts: 1000,
+            reject_blocked_targets: true,
         }
     }
 }

@@ -42,13 +42,18 @@
 //! (exact robustness in `(-0.02, 0]`) doubles its smooth-robustness
 //! temperature, so the objective tracks the exact robustness it is judged by.
 //!
-//! Measured on 200 records per seed (release build): seed 0 189 solved
-//! (94.5%), seed 1 190 (95%), seed 2 189 (94.5%), seed 3 191 (95.5%); every
-//! family >= 87%. Most of the failures have a required target right under a
-//! floating obstacle, for which no collision-free gripper-down goal posture
-//! is known (`examples/panda_reach_static.rs` samples thousands and finds
-//! none, or only ones with a millimetre of clearance), or two windows too
-//! close in time for the 1 rad/s joint-speed limit.
+//! Measured on 200 records per seed (release build), with the default
+//! blocked-target scene rule (`SceneConfig::reject_blocked_targets`): seed 0
+//! 194 solved (97%), seed 1 195, seed 2 193, seed 3 194; every family >= 90%;
+//! 2.4% of records had a scene redrawn. Under the reference distribution
+//! (rule off): 189, 190, 189, 191. The failures left are mostly windows too
+//! close in time for the 1 rad/s joint-speed limit, OR branches whose
+//! targets lie outside the workspace, targets whose best goal posture clears
+//! the obstacle by a millimetre, or a blocked target in an OR branch that
+//! the solver did not avoid; those the rule removes have a required
+//! target right under a floating obstacle, for which no collision-free
+//! gripper-down goal posture is known (`examples/panda_reach_static.rs`
+//! samples thousands and finds none).
 
 // Index loops over the seven joints and the 65 states read clearer than zips.
 #![allow(clippy::needless_range_loop)]
@@ -56,8 +61,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Point3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use vtla::robot::{
     Chain, CollisionModel, CollisionOptions, IkOptions, IkSolver, IkTarget, Obstacle,
@@ -301,7 +305,7 @@ impl PandaSolver {
     }
 
     /// The obstacles a trajectory must not touch: the spheres and the table.
-    fn obstacles(scene_objects: &[SceneObject]) -> Vec<Obstacle> {
+    pub(super) fn obstacles(scene_objects: &[SceneObject]) -> Vec<Obstacle> {
         let mut obs: Vec<Obstacle> = scene_objects
             .iter()
             .filter(|o| o.role == ObjectRole::Obstacle)
@@ -675,7 +679,31 @@ impl PandaSolver {
     /// `IK_VARIANTS - 1` more from random perturbations of `q0` (other elbow
     /// and wrist postures, which some obstacles above a target require).
     fn waypoints<R: Rng + ?Sized>(&self, task: &PandaTask, rng: &mut R) -> Waypoints {
-        let seeds: Vec<[f64; DOF]> = (0..IK_VARIANTS)
+        let seeds = self.ik_seeds(rng);
+        let objects = &task.scene.objects;
+        let mut at = self.ik_waypoints(objects, 0.0, &seeds);
+        // A target whose every IK posture touches something gets the
+        // postures of a wider search that clear it, right after the one
+        // found from `q0`.
+        let obstacles = Self::obstacles(objects);
+        for (o, postures) in objects.iter().zip(at.iter_mut()) {
+            if o.role == ObjectRole::Obstacle || self.any_clear(postures, &obstacles) {
+                continue;
+            }
+            let found = self.clear_postures_of(o, &obstacles);
+            let at = 1.min(postures.len());
+            postures.splice(at..at, found);
+        }
+        Waypoints {
+            at,
+            above: self.ik_waypoints(objects, VIA_LIFT, &seeds),
+        }
+    }
+
+    /// IK seeds: `q0`, then `IK_VARIANTS - 1` perturbations of it (joint 7
+    /// kept, see [`Self::target_postures`]).
+    pub(super) fn ik_seeds<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<[f64; DOF]> {
+        (0..IK_VARIANTS)
             .map(|i| {
                 std::array::from_fn(|k| {
                     let jitter = if i == 0 || k == DOF - 1 {
@@ -686,109 +714,92 @@ impl PandaSolver {
                     self.q0[k] + jitter
                 })
             })
-            .collect();
-        let mut at = self.ik_waypoints(task, 0.0, &seeds);
-        // A target whose every IK posture touches something gets the
-        // postures of a wider search that clear it, right after the one
-        // found from `q0`.
-        let obstacles = Self::obstacles(&task.scene.objects);
-        for (o, postures) in task.scene.objects.iter().zip(at.iter_mut()) {
-            let clear = |q: &[f64; DOF]| self.posture_clearance(q, &obstacles) > CLEAR;
-            if o.role == ObjectRole::Obstacle || postures.iter().any(clear) {
-                continue;
-            }
-            let goal = PandaGoal {
-                centre: Vector3::from(o.centre),
-                half_size: o.size,
-            };
-            // The search draws from its own generator, keyed by the target's
-            // position (itself drawn from the record's generator), so that it
-            // leaves the record's later draws (the warm-start plans) as they
-            // would be without it.
-            let key = o
-                .centre
-                .iter()
-                .fold(0u64, |h, c| h.rotate_left(21) ^ c.to_bits());
-            let found = self.clear_postures(&goal, &obstacles, &mut ChaCha8Rng::seed_from_u64(key));
-            let at = 1.min(postures.len());
-            postures.splice(at..at, found);
-        }
-        Waypoints {
-            at,
-            above: self.ik_waypoints(task, VIA_LIFT, &seeds),
-        }
+            .collect()
     }
 
-    /// Distinct gripper-down IK solutions (one per seed at most) of the
-    /// flange `lift` metres above each target's reach-ball centre (empty for
-    /// obstacles and unreachable points).
+    /// Whether one of `postures` is farther than `CLEAR` from every obstacle,
+    /// the table and itself.
+    pub(super) fn any_clear(&self, postures: &[[f64; DOF]], obstacles: &[Obstacle]) -> bool {
+        postures
+            .iter()
+            .any(|q| self.posture_clearance(q, obstacles) > CLEAR)
+    }
+
+    /// [`Self::target_postures`] of every scene object (empty for obstacles).
     fn ik_waypoints(
         &self,
-        task: &PandaTask,
+        objects: &[SceneObject],
         lift: f64,
         seeds: &[[f64; DOF]],
     ) -> Vec<Vec<[f64; DOF]>> {
+        objects
+            .iter()
+            .map(|o| self.target_postures(o, objects, lift, seeds))
+            .collect()
+    }
+
+    /// Distinct gripper-down IK solutions (one per seed at most) of the
+    /// flange `lift` metres above target `o`'s reach-ball centre (empty for
+    /// obstacles and unreachable points); `objects` is the scene, whose
+    /// obstacles decide whether a tilted hand comes first.
+    pub(super) fn target_postures(
+        &self,
+        o: &SceneObject,
+        objects: &[SceneObject],
+        lift: f64,
+        seeds: &[[f64; DOF]],
+    ) -> Vec<[f64; DOF]> {
         let ik = IkSolver::new(&self.chain, IkOptions::default());
         let inv = self.base.inverse();
-        task.scene
-            .objects
-            .iter()
-            .map(|o| {
-                let mut found: Vec<[f64; DOF]> = Vec::new();
-                if o.role == ObjectRole::Obstacle {
-                    return found;
+        let mut found: Vec<[f64; DOF]> = Vec::new();
+        if o.role == ObjectRole::Obstacle {
+            return found;
+        }
+        let goal = Vector3::new(
+            o.centre[0],
+            o.centre[1],
+            o.centre[2] + PandaGoal::HEIGHT_OFFSET + lift,
+        );
+        // Under an obstacle the tilted posture comes first: it is
+        // the one the warm start prefers.
+        let mut goals = vec![(goal, -Vector3::z())];
+        if lift == 0.0
+            && let Some(tilted) = Self::tilted_goal(&goal, o.size, objects)
+        {
+            goals.insert(0, tilted);
+        }
+        for (point, axis) in goals {
+            let target = IkTarget {
+                link: self.link8,
+                tool_point: Point3::origin(),
+                position: inv * Point3::from(point),
+                orientation: OrientationGoal::Axis {
+                    tool: Vector3::z(),
+                    root: inv.rotation * axis,
+                },
+            };
+            for seed in seeds {
+                let Ok(sol) = ik.solve(&target, seed) else {
+                    continue;
+                };
+                if sol.position_error >= 0.5 * o.size {
+                    continue;
                 }
-                let goal = Vector3::new(
-                    o.centre[0],
-                    o.centre[1],
-                    o.centre[2] + PandaGoal::HEIGHT_OFFSET + lift,
-                );
-                // Under an obstacle the tilted posture comes first: it is
-                // the one the warm start prefers.
-                let mut goals = vec![(goal, -Vector3::z())];
-                if lift == 0.0
-                    && let Some(tilted) = Self::tilted_goal(&goal, o.size, &task.scene.objects)
-                {
-                    goals.insert(0, tilted);
+                // Joint 7 turns the hand about the flange axis, which
+                // moves neither the flange nor the link7 -> link8
+                // direction: the goal does not depend on it, so the
+                // warm start leaves it at q0's.
+                let q: [f64; DOF] =
+                    std::array::from_fn(|k| if k == DOF - 1 { self.q0[k] } else { sol.q[k] });
+                let distinct = found
+                    .iter()
+                    .all(|f| (0..DOF).any(|k| (f[k] - q[k]).abs() > 0.1));
+                if distinct {
+                    found.push(q);
                 }
-                for (point, axis) in goals {
-                    let target = IkTarget {
-                        link: self.link8,
-                        tool_point: Point3::origin(),
-                        position: inv * Point3::from(point),
-                        orientation: OrientationGoal::Axis {
-                            tool: Vector3::z(),
-                            root: inv.rotation * axis,
-                        },
-                    };
-                    for seed in seeds {
-                        let Ok(sol) = ik.solve(&target, seed) else {
-                            continue;
-                        };
-                        if sol.position_error >= 0.5 * o.size {
-                            continue;
-                        }
-                        // Joint 7 turns the hand about the flange axis, which
-                        // moves neither the flange nor the link7 -> link8
-                        // direction: the goal does not depend on it, so the
-                        // warm start leaves it at q0's.
-                        let q: [f64; DOF] =
-                            std::array::from_fn(
-                                |k| {
-                                    if k == DOF - 1 { self.q0[k] } else { sol.q[k] }
-                                },
-                            );
-                        let distinct = found
-                            .iter()
-                            .all(|f| (0..DOF).any(|k| (f[k] - q[k]).abs() > 0.1));
-                        if distinct {
-                            found.push(q);
-                        }
-                    }
-                }
-                found
-            })
-            .collect()
+            }
+        }
+        found
     }
 
     /// For a goal point with an obstacle sphere above it (within reach of

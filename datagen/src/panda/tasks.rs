@@ -39,6 +39,8 @@ use super::scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 const TEMPLATE_TRIES: usize = 10;
 /// Obstacle counts drawn per template.
 const OBSTACLE_TRIES: usize = 10;
+/// Placements drawn per obstacle count while a scene check rejects them.
+const CHECK_TRIES: usize = 10;
 
 /// Horizon in steps (trajectories have `HORIZON + 1` states).
 pub const HORIZON: u32 = 64;
@@ -53,6 +55,25 @@ pub enum TaskError {
     /// Internal: the graph could not be built (a predicate without geometry).
     #[error(transparent)]
     Stl(#[from] vtla::stl::StlError),
+    /// Every task whose scene fitted on the table failed the check of
+    /// [`PandaTask::sample_checked`].
+    #[error(
+        "all {scenes} placed scenes failed the task check (in datagen: a required target blocked by obstacles, see `panda.scene.reject_blocked_targets`)"
+    )]
+    Rejected {
+        /// Scenes placed and rejected.
+        scenes: u32,
+    },
+}
+
+/// A task from [`PandaTask::sample_checked`] and the number of placed
+/// scenes whose tasks the check rejected before it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedTask {
+    /// The task.
+    pub task: PandaTask,
+    /// Scenes that fitted the reference rules but failed the check.
+    pub rejected_scenes: u32,
 }
 
 /// The four formula families.
@@ -130,6 +151,31 @@ pub struct PandaTask {
 struct Template {
     formula: Formula,
     under_or: Vec<bool>,
+}
+
+impl Template {
+    /// The task of this template over `scene`: slot `k` becomes the goal of
+    /// the scene's `k`-th target, and every obstacle is avoided throughout.
+    fn task(&self, family: Family, scene: PandaScene) -> PandaTask {
+        let target_ids: Vec<u32> = scene.targets().map(|o| o.id).collect();
+        let task = self.formula.map_predicates(&|name| {
+            let k: usize = name.trim_start_matches("slot").parse().unwrap_or(0);
+            goal_predicate(target_ids[k])
+        });
+        let mut conjuncts = vec![task];
+        conjuncts.extend(scene.obstacles().map(|o| {
+            Formula::always(
+                0,
+                HORIZON,
+                Formula::not(Formula::pred(obstacle_predicate(o.id))),
+            )
+        }));
+        PandaTask {
+            family,
+            formula: Formula::and(conjuncts),
+            scene,
+        }
+    }
 }
 
 impl Template {
@@ -245,61 +291,75 @@ fn template<R: Rng + ?Sized>(rng: &mut R, family: Family) -> Template {
 }
 
 impl PandaTask {
-    /// Samples a task of `family` (uniform over the four when `None`).
+    /// Samples a task of `family` (uniform over the four when `None`) under
+    /// the reference rules only.
     pub fn sample<R: Rng + ?Sized>(
         rng: &mut R,
         cfg: &SceneConfig,
         skeleton: &Skeleton,
         family: Option<Family>,
     ) -> Result<PandaTask, TaskError> {
+        Self::sample_checked(rng, cfg, skeleton, family, |_| true).map(|c| c.task)
+    }
+
+    /// Samples a task of `family` that also passes `accept` (the datagen
+    /// pipeline passes the blocked-target rule, [`super::sample_record_task`]).
+    /// A rejected task is redrawn with the same template and obstacle count
+    /// (up to `CHECK_TRIES` placements), so the check shifts neither the
+    /// family nor the formula-shape or obstacle-count distributions beyond
+    /// what it must. With an `accept` that takes every task this draws
+    /// exactly what [`Self::sample`] draws.
+    pub fn sample_checked<R: Rng + ?Sized>(
+        rng: &mut R,
+        cfg: &SceneConfig,
+        skeleton: &Skeleton,
+        family: Option<Family>,
+        accept: impl Fn(&PandaTask) -> bool,
+    ) -> Result<CheckedTask, TaskError> {
         let family = family.unwrap_or_else(|| Family::ALL[rng.random_range(0..4)]);
         // Dense draws (up to 8 targets plus obstacles) may not fit on the table
         // under the clearance rules: redraw the obstacle count, then the whole
         // template. This biases the dataset slightly towards scenes that fit,
         // as any rejection sampler does.
         let mut last_err = None;
-        let mut placed = None;
-        'outer: for _ in 0..TEMPLATE_TRIES {
+        let mut rejected_scenes = 0u32;
+        for _ in 0..TEMPLATE_TRIES {
             let tpl = template(rng, family);
             for _ in 0..OBSTACLE_TRIES {
                 let n_obstacles = cfg
                     .sample_obstacle_count(rng)
                     .min(MAX_OBJECTS.saturating_sub(tpl.under_or.len()));
-                match PandaScene::sample(rng, cfg, skeleton, &tpl.under_or, n_obstacles) {
-                    Ok(scene) => {
-                        placed = Some((tpl, scene));
-                        break 'outer;
+                for _ in 0..CHECK_TRIES {
+                    match PandaScene::sample(rng, cfg, skeleton, &tpl.under_or, n_obstacles) {
+                        Ok(scene) => {
+                            let task = tpl.task(family, scene);
+                            if accept(&task) {
+                                return Ok(CheckedTask {
+                                    task,
+                                    rejected_scenes,
+                                });
+                            }
+                            rejected_scenes += 1;
+                        }
+                        Err(e) => {
+                            last_err = Some(e);
+                            break;
+                        }
                     }
-                    Err(e) => last_err = Some(e),
                 }
             }
         }
-        let Some((tpl, scene)) = placed else {
-            return Err(TaskError::Scene(last_err.unwrap_or(
-                SceneError::NoPlacement {
-                    objects: 0,
-                    attempts: 0,
-                },
-            )));
-        };
-        let target_ids: Vec<u32> = scene.targets().map(|o| o.id).collect();
-        let task = tpl.formula.map_predicates(&|name| {
-            let k: usize = name.trim_start_matches("slot").parse().unwrap_or(0);
-            goal_predicate(target_ids[k])
-        });
-        let mut conjuncts = vec![task];
-        conjuncts.extend(scene.obstacles().map(|o| {
-            Formula::always(
-                0,
-                HORIZON,
-                Formula::not(Formula::pred(obstacle_predicate(o.id))),
-            )
-        }));
-        Ok(PandaTask {
-            family,
-            formula: Formula::and(conjuncts),
-            scene,
-        })
+        if rejected_scenes > 0 {
+            return Err(TaskError::Rejected {
+                scenes: rejected_scenes,
+            });
+        }
+        Err(TaskError::Scene(last_err.unwrap_or(
+            SceneError::NoPlacement {
+                objects: 0,
+                attempts: 0,
+            },
+        )))
     }
 
     /// Canonical formula text.

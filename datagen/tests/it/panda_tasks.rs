@@ -7,7 +7,9 @@ use std::collections::BTreeSet;
 use nalgebra::Vector3;
 use vtla::scene::{ObjectRole, Shape};
 use vtla::stl::{Formula, NodeType};
-use vtla_datagen::panda::{Family, PandaTask, SceneConfig, Skeleton};
+use vtla_datagen::panda::{
+    Family, PandaSolver, PandaTask, SceneConfig, Skeleton, sample_record_task,
+};
 use vtla_datagen::seed::record_rng;
 
 fn tasks(family: Option<Family>, n: u64) -> Vec<PandaTask> {
@@ -236,4 +238,89 @@ fn tasks_are_reproducible_from_seed_and_index() {
     let families: BTreeSet<Family> = a.iter().map(|t| t.family).collect();
     assert!(families.len() >= 3);
     assert_ne!(a[0], a[1]);
+}
+
+/// The formula with every object identity replaced by `O#`: the template's
+/// shape and windows, whatever identities the scene drew.
+fn anonymous(f: &Formula) -> String {
+    let mut out = String::new();
+    let mut digits = false;
+    for ch in f.to_string().chars() {
+        if digits && ch.is_ascii_digit() {
+            continue;
+        }
+        digits = ch == 'O';
+        out.push(if digits { '#' } else { ch });
+    }
+    out
+}
+
+#[test]
+fn a_task_check_redraws_the_placement_and_keeps_template_and_obstacle_count() {
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    for i in 0..30 {
+        // Taking every scene draws exactly what the plain sampler draws.
+        let plain = PandaTask::sample(&mut record_rng(5, i), &cfg, &skeleton, None).unwrap();
+        let all = PandaTask::sample_checked(&mut record_rng(5, i), &cfg, &skeleton, None, |_| true)
+            .unwrap();
+        assert_eq!((&all.task, all.rejected_scenes), (&plain, 0));
+
+        // Rejecting the first three placed scenes: the fourth is taken, with
+        // the same family, formula shape and obstacle count, and other places.
+        let seen = std::cell::Cell::new(0u32);
+        let checked =
+            PandaTask::sample_checked(&mut record_rng(5, i), &cfg, &skeleton, None, |_| {
+                seen.set(seen.get() + 1);
+                seen.get() > 3
+            })
+            .unwrap();
+        assert_eq!((checked.rejected_scenes, seen.get()), (3, 4));
+        let t = &checked.task;
+        assert_eq!(t.family, plain.family);
+        assert_eq!(
+            anonymous(&t.formula),
+            anonymous(&plain.formula),
+            "record {i}"
+        );
+        assert_eq!(t.scene.obstacles().count(), plain.scene.obstacles().count());
+        assert_ne!(t.scene, plain.scene);
+    }
+    // A check that rejects everything ends in an error that says so.
+    let err = PandaTask::sample_checked(&mut record_rng(5, 0), &cfg, &skeleton, None, |_| false)
+        .unwrap_err();
+    assert!(err.to_string().contains("failed the task check"), "{err}");
+}
+
+/// Record 189 of seed 0 draws, under the reference rules, an until task that
+/// requires a cube (O10) under a floating sphere (O3) whose every goal
+/// posture puts the wrist into the sphere (an independent sampler,
+/// `examples/panda_reach_static.rs`, finds none of 2,400 goal postures
+/// clear). The pipeline's sampler redraws that scene unless
+/// `reject_blocked_targets` is off, and then draws exactly the reference task.
+#[test]
+fn record_tasks_redraw_blocked_scenes_unless_told_not_to() {
+    let solver = PandaSolver::new().unwrap();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let reference = SceneConfig {
+        reject_blocked_targets: false,
+        ..SceneConfig::default()
+    };
+    let plain = PandaTask::sample(&mut record_rng(0, 189), &reference, &skeleton, None).unwrap();
+    assert_eq!(plain.family, Family::Until);
+    assert!(plain.formula.requires("goal_O10"), "{}", plain.text());
+    assert_eq!(solver.required_blocked_target(&plain), Some(10));
+    let off = sample_record_task(&solver, &skeleton, &reference, &mut record_rng(0, 189)).unwrap();
+    assert_eq!((&off.task, off.rejected_scenes), (&plain, 0));
+
+    let on = sample_record_task(
+        &solver,
+        &skeleton,
+        &SceneConfig::default(),
+        &mut record_rng(0, 189),
+    )
+    .unwrap();
+    assert!(on.rejected_scenes >= 1);
+    assert_eq!(solver.required_blocked_target(&on.task), None);
+    assert_eq!(anonymous(&on.task.formula), anonymous(&plain.formula));
 }
