@@ -42,7 +42,8 @@ pub struct Summary {
     pub per_family: BTreeMap<String, FamilyCounts>,
     /// Failure reasons of unsolved records. Panda: `unsolved_robustness`,
     /// `unsolved_collision`, `unsolved_limits` (what the best candidate of
-    /// the last round still lacked) or `scene: ...`; AntMaze: the names of
+    /// the last round still lacked), `scene_rejected` (every placed scene
+    /// broke the blocked-target rule) or `scene: ...`; AntMaze: the names of
     /// its `Failure` variants.
     pub failures: BTreeMap<String, u64>,
     /// Wall-clock seconds of the whole run per record, all threads together

@@ -330,12 +330,13 @@ impl Formula {
     /// predicate `pred` true at some step: the formula with `pred` false at
     /// every step is false under three-valued logic, every other predicate
     /// unknown. Sound, not complete (`true` is a proof, `false` may miss a
-    /// requirement): a constant sub-formula stays constant under `F` (false
-    /// and true alike), under `G` when false only if the window starts at
-    /// the step itself (`G[0,b]`, never empty), and `U` is false when either
-    /// side is. E.g. `F p`, `G[0,5] p`, `p U q`, `(F p | F q) & F p` require
-    /// `p`; `F p | F q`, `!p U q` do not; `G[1,5] p` is not counted (its
-    /// window is empty at the trace's last step).
+    /// requirement): a sub-formula false at every step stays false under `F`
+    /// and `U` (either side), and under `G` when the window starts at the
+    /// step itself (`G[0,b]`, never empty); one true at every step stays true
+    /// under `G` only (an `F` window may be empty at the trace's end). E.g.
+    /// `F[0,9] p`, `G[0,5] p`, `p U[0,9] q`, `(F[0,9] p | F[0,9] q) & F[0,9] p`
+    /// require `p`; `F[0,9] p | F[0,9] q`, `!p U[0,9] q` do not; `G[1,5] p` is
+    /// not counted (its window is empty at the trace's last step).
     pub fn requires(&self, pred: &str) -> bool {
         self.without(pred) == Some(false)
     }

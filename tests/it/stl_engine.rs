@@ -129,7 +129,7 @@ proptest! {
         prop_assert_eq!(got32, expect32);
     }
 
-    /// `requires("a")` is a proof: with `a` false at every step, the
+    /// `requires("a")` is a proof: with `a` false (`<= 0`) at every step, the
     /// definition gives no positive robustness at `t = 0`, whatever the
     /// other signals (several random ones per formula).
     #[test]
@@ -138,7 +138,9 @@ proptest! {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             for _ in 0..16 {
                 let mut sig = random_signals(&mut rng, n);
-                sig.insert("a".into(), vec![-1.0; n]);
+                // False: any value <= 0, the boundary 0 included.
+                let a = (0..n).map(|_| f64::from(rng.random_range(-2i32..=0)) * 0.5).collect();
+                sig.insert("a".into(), a);
                 prop_assert!(naive(&f, &sig, 0, n) <= 0.0, "{} satisfied without a", f);
             }
         }

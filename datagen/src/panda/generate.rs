@@ -1,6 +1,6 @@
 //! [`generate`]: Panda records in parallel, each from `record_rng(seed, i)`;
-//! [`sample_record_task`]: the task of a record, which every command that
-//! shows a record (generation, `datagen render`) draws the same way.
+//! [`sample_record_task`]: the task of a record, drawn the same way by
+//! generation and by `datagen render` (which uses the default scene config).
 
 use std::time::Instant;
 
@@ -88,15 +88,18 @@ pub fn generate_record(
     let (task, rejected_scenes) = match sample_record_task(solver, skeleton, &cfg.scene, &mut rng) {
         Ok(t) => (t.task, t.rejected_scenes),
         Err(e) => {
-            let rejected_scenes = match e {
-                TaskError::Rejected { scenes } => scenes,
-                _ => 0,
+            // A stable reason for the summary's failure counts; the message
+            // with its numbers goes to the log.
+            tracing::debug!(index, error = %e, "no task");
+            let (failure, rejected_scenes) = match e {
+                TaskError::Rejected { scenes } => ("scene_rejected".to_owned(), scenes),
+                e => (format!("scene: {e}"), 0),
             };
             return PandaOutcome {
                 index,
                 family: None,
                 record: None,
-                failure: Some(format!("scene: {e}")),
+                failure: Some(failure),
                 rejected_scenes,
             };
         }

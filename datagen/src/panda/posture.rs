@@ -73,7 +73,9 @@ impl PandaSolver {
     }
 
     /// Whether target `o` of the scene `objects` is *blocked*: gripper-down
-    /// IK reaches its goal (obstacles ignored), yet every posture it finds,
+    /// IK reaches its goal (IK itself ignores the obstacles; as for the warm
+    /// start, a hand tilted away from an obstacle above is tried first), yet
+    /// every posture it finds,
     /// and every posture of the wider search of [`Self::clear_postures`],
     /// touches an obstacle, the table or the arm itself. A target out of the
     /// arm's reach is not blocked (targets under OR nodes may lie anywhere on

@@ -71,7 +71,8 @@ pub struct SceneConfig {
     /// branch may avoid it). Not a reference rule: the reference keeps such
     /// tasks, its skeleton of points does not see the contact, and with the
     /// real arm geometry about 3% of its records are then unsolvable. The
-    /// redraw keeps the template and the obstacle count. `false` gives the
+    /// redraw keeps the family, and nearly always the formula shape and the
+    /// obstacle count (`PandaTask::sample_checked`). `false` gives the
     /// reference distribution. See `PandaSolver::required_blocked_target`.
     pub reject_blocked_targets: bool,
 }

@@ -305,10 +305,13 @@ impl PandaTask {
     /// Samples a task of `family` that also passes `accept` (the datagen
     /// pipeline passes the blocked-target rule, [`super::sample_record_task`]).
     /// A rejected task is redrawn with the same template and obstacle count
-    /// (up to `CHECK_TRIES` placements), so the check shifts neither the
-    /// family nor the formula-shape or obstacle-count distributions beyond
-    /// what it must. With an `accept` that takes every task this draws
-    /// exactly what [`Self::sample`] draws.
+    /// (up to `CHECK_TRIES` placements; then, like a placement that does not
+    /// fit, with a new obstacle count, and after `OBSTACLE_TRIES` counts with
+    /// a new template of the same family), so the check shifts the family
+    /// distribution not at all and the formula-shape and obstacle-count
+    /// distributions little. With an `accept` that takes every task this
+    /// draws exactly what [`Self::sample`] draws (and what the sampler drew
+    /// before the check existed; pinned by a test).
     pub fn sample_checked<R: Rng + ?Sized>(
         rng: &mut R,
         cfg: &SceneConfig,

@@ -259,12 +259,24 @@ fn anonymous(f: &Formula) -> String {
 fn a_task_check_redraws_the_placement_and_keeps_template_and_obstacle_count() {
     let cfg = SceneConfig::default();
     let skeleton = Skeleton::panda_q0().unwrap();
-    for i in 0..30 {
-        // Taking every scene draws exactly what the plain sampler draws.
-        let plain = PandaTask::sample(&mut record_rng(5, i), &cfg, &skeleton, None).unwrap();
-        let all = PandaTask::sample_checked(&mut record_rng(5, i), &cfg, &skeleton, None, |_| true)
+    // Taking every task draws what the sampler drew before the check
+    // existed: these texts were printed by that sampler (commit b239341).
+    let before = [
+        "F[38,45] G[0,8] goal_O4 & G[0,64] !obs_O1 & G[0,64] !obs_O5 & G[0,64] !obs_O2 & G[0,64] !obs_O0 & G[0,64] !obs_O8",
+        "!goal_O7 U[0,64] goal_O10 & !goal_O10 U[0,64] goal_O4 & F[0,64] goal_O7",
+        "(F[11,20] goal_O2 & F[26,57] goal_O4 | F[4,62] goal_O9 & F[61,62] goal_O10) & (F[21,45] G[0,3] goal_O0 | F[36,38] goal_O6)",
+        "F[56,63] G[0,7] goal_O1 & G[0,64] !obs_O8 & G[0,64] !obs_O5 & G[0,64] !obs_O9 & G[0,64] !obs_O7 & G[0,64] !obs_O0",
+    ];
+    for (i, text) in before.iter().enumerate() {
+        let all =
+            PandaTask::sample_checked(&mut record_rng(5, i as u64), &cfg, &skeleton, None, |_| {
+                true
+            })
             .unwrap();
-        assert_eq!((&all.task, all.rejected_scenes), (&plain, 0));
+        assert_eq!((all.task.text().as_str(), all.rejected_scenes), (*text, 0));
+    }
+    for i in 0..30 {
+        let plain = PandaTask::sample(&mut record_rng(5, i), &cfg, &skeleton, None).unwrap();
 
         // Rejecting the first three placed scenes: the fourth is taken, with
         // the same family, formula shape and obstacle count, and other places.
@@ -307,6 +319,11 @@ fn record_tasks_redraw_blocked_scenes_unless_told_not_to() {
         ..SceneConfig::default()
     };
     let plain = PandaTask::sample(&mut record_rng(0, 189), &reference, &skeleton, None).unwrap();
+    // As the sampler drew it before the rule existed (commit b239341).
+    assert_eq!(
+        plain.text(),
+        "(!goal_O5 U[0,64] goal_O10 & !goal_O7 U[0,64] goal_O2 & F[0,64] goal_O5 & F[0,64] goal_O7) & G[0,64] !obs_O4 & G[0,64] !obs_O0 & G[0,64] !obs_O3"
+    );
     assert_eq!(plain.family, Family::Until);
     assert!(plain.formula.requires("goal_O10"), "{}", plain.text());
     assert_eq!(solver.required_blocked_target(&plain), Some(10));
