@@ -10,7 +10,7 @@
 //! A refined score <= 0 for a target the formula requires says that no
 //! collision-free goal posture was found (evidence, not a proof).
 //! The record's task is drawn under the reference rules alone (as
-//! `REFERENCE_SCENES=1` in `panda_solve`), without the blocked-target rule.
+//! `REFERENCE_SCENES=1` in `panda_solve`), without the unreachable-task rule.
 //! `cargo run --release -p vtla-datagen --example panda_reach_static -- SEED RECORD [SAMPLES]`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

@@ -8,7 +8,7 @@
 //! `RECORDS=i,j,..` solves only those; `EACH_TARGET=1` (with `RECORD`) also
 //! tries to reach each target alone (any time, obstacles kept); `CFG='restarts = 30'` overrides
 //! solver options (TOML, the `[panda.solver]` keys of a dataset config);
-//! `REFERENCE_SCENES=1` samples without the blocked-target rule.
+//! `REFERENCE_SCENES=1` samples without the unreachable-task rule.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
@@ -41,7 +41,7 @@ fn main() {
         .map(|i| {
             let mut rng = record_rng(seed, i);
             let scene_cfg = SceneConfig {
-                reject_blocked_targets: std::env::var_os("REFERENCE_SCENES").is_none(),
+                reject_unreachable_tasks: std::env::var_os("REFERENCE_SCENES").is_none(),
                 ..SceneConfig::default()
             };
             let checked = sample_record_task(&solver, &skeleton, &scene_cfg, &mut rng).unwrap();
@@ -182,7 +182,7 @@ fn main() {
     let solved: u32 = fam.iter().map(|f| f[1]).sum();
     println!(
         "solved {solved}/{n}; per family [records, solved]: {fam:?}; median {:.2}s; \
-         {} scenes redrawn by the blocked-target rule",
+         {} scenes redrawn by the unreachable-task rule",
         times[times.len() / 2],
         rejected.load(Ordering::Relaxed)
     );

@@ -23,7 +23,7 @@ pub struct RecordTally {
     /// Why the record has none (`None` when solved).
     pub failure: Option<String>,
     /// Scenes the record's sampler redrew under a rule beyond the
-    /// reference's (Panda: the blocked-target rule; 0 for AntMaze).
+    /// reference's (Panda: the unreachable-task rule; 0 for AntMaze).
     pub rejected_scenes: u64,
 }
 
@@ -43,7 +43,7 @@ pub struct Summary {
     /// Failure reasons of unsolved records. Panda: `unsolved_robustness`,
     /// `unsolved_collision`, `unsolved_limits` (what the best candidate of
     /// the last round still lacked), `scene_rejected` (every placed scene
-    /// broke the blocked-target rule) or `scene: ...`; AntMaze: the names of
+    /// broke the unreachable-task rule) or `scene: ...`; AntMaze: the names of
     /// its `Failure` variants.
     pub failures: BTreeMap<String, u64>,
     /// Wall-clock seconds of the whole run per record, all threads together
@@ -55,8 +55,8 @@ pub struct Summary {
     #[serde(default)]
     pub median_record_seconds: f64,
     /// Scenes redrawn, over all records, because they broke a rule beyond
-    /// the reference's (Panda: a target blocked by obstacles, see
-    /// `SceneConfig::reject_blocked_targets`; always 0 for AntMaze).
+    /// the reference's (Panda: a task no trajectory of the real arm satisfies, see
+    /// `SceneConfig::reject_unreachable_tasks`; always 0 for AntMaze).
     #[serde(default)]
     pub rejected_scenes: u64,
 }

@@ -338,33 +338,41 @@ impl Formula {
     /// require `p`; `F[0,9] p | F[0,9] q`, `!p U[0,9] q` do not; `G[1,5] p` is
     /// not counted (its window is empty at the trace's last step).
     pub fn requires(&self, pred: &str) -> bool {
-        self.without(pred) == Some(false)
+        self.requires_one_of(&[pred])
     }
 
-    /// Three-valued value of the formula with `pred` false everywhere:
+    /// Whether every trace that satisfies the formula has one of `preds`
+    /// true at some step: [`Self::requires`] with all of them false at every
+    /// step at once (`(F p | F q) & F r` requires one of `p, q`, and neither
+    /// alone).
+    pub fn requires_one_of(&self, preds: &[&str]) -> bool {
+        self.without(preds) == Some(false)
+    }
+
+    /// Three-valued value of the formula with `preds` false everywhere:
     /// `Some(v)` when it is `v` at every step, `None` when unknown.
-    fn without(&self, pred: &str) -> Option<bool> {
+    fn without(&self, preds: &[&str]) -> Option<bool> {
         match self {
             Formula::True => Some(true),
             Formula::False => Some(false),
-            Formula::Pred { name } => (name == pred).then_some(false),
-            Formula::Not { arg } => arg.without(pred).map(|v| !v),
-            Formula::And { args } => Self::absorbing(args, pred, false),
-            Formula::Or { args } => Self::absorbing(args, pred, true),
+            Formula::Pred { name } => preds.contains(&name.as_str()).then_some(false),
+            Formula::Not { arg } => arg.without(preds).map(|v| !v),
+            Formula::And { args } => Self::absorbing(args, preds, false),
+            Formula::Or { args } => Self::absorbing(args, preds, true),
             // The max over a window of a false constant, or over an empty one
             // (-inf), is false; a true one is true only where the window is
             // not empty: unknown.
-            Formula::Eventually { arg, .. } => arg.without(pred).filter(|v| !v),
+            Formula::Eventually { arg, .. } => arg.without(preds).filter(|v| !v),
             // The min over a window of a true constant (or an empty window) is
             // true; of a false one, false when the window holds `t` itself.
-            Formula::Always { interval, arg } => match arg.without(pred) {
+            Formula::Always { interval, arg } => match arg.without(preds) {
                 Some(true) => Some(true),
                 Some(false) if interval.a() == 0 => Some(false),
                 _ => None,
             },
             // Both sides hold at `t'`, and the left one from `t` on.
             Formula::Until { left, right, .. } => {
-                let never = |f: &Formula| f.without(pred) == Some(false);
+                let never = |f: &Formula| f.without(preds) == Some(false);
                 (never(left) || never(right)).then_some(false)
             }
         }
@@ -373,8 +381,8 @@ impl Formula {
     /// Three-valued AND (`dominant = false`) or OR (`true`) of `args`
     /// under [`Self::without`]: `dominant` if any argument is, the other value
     /// if all are, else unknown.
-    fn absorbing(args: &[Formula], pred: &str, dominant: bool) -> Option<bool> {
-        let vals: Vec<Option<bool>> = args.iter().map(|a| a.without(pred)).collect();
+    fn absorbing(args: &[Formula], preds: &[&str], dominant: bool) -> Option<bool> {
+        let vals: Vec<Option<bool>> = args.iter().map(|a| a.without(preds)).collect();
         if vals.contains(&Some(dominant)) {
             Some(dominant)
         } else if vals.iter().all(|v| *v == Some(!dominant)) {

@@ -129,19 +129,25 @@ proptest! {
         prop_assert_eq!(got32, expect32);
     }
 
-    /// `requires("a")` is a proof: with `a` false (`<= 0`) at every step, the
-    /// definition gives no positive robustness at `t = 0`, whatever the
-    /// other signals (several random ones per formula).
+    /// `requires("a")` and `requires_one_of(["a", "b"])` are proofs: with
+    /// those predicates false (`<= 0`) at every step, the definition gives
+    /// no positive robustness at `t = 0`, whatever the other signals
+    /// (several random ones per formula).
     #[test]
     fn requires_is_sound(f in arb_formula(), seed in any::<u64>(), n in 1usize..16) {
-        if f.requires("a") {
+        for set in [&["a"][..], &["a", "b"][..]] {
+            if !f.requires_one_of(set) {
+                continue;
+            }
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             for _ in 0..16 {
                 let mut sig = random_signals(&mut rng, n);
-                // False: any value <= 0, the boundary 0 included.
-                let a = (0..n).map(|_| f64::from(rng.random_range(-2i32..=0)) * 0.5).collect();
-                sig.insert("a".into(), a);
-                prop_assert!(naive(&f, &sig, 0, n) <= 0.0, "{} satisfied without a", f);
+                for name in set {
+                    // False: any value <= 0, the boundary 0 included.
+                    let v = (0..n).map(|_| f64::from(rng.random_range(-2i32..=0)) * 0.5).collect();
+                    sig.insert(name.to_string(), v);
+                }
+                prop_assert!(naive(&f, &sig, 0, n) <= 0.0, "{} satisfied without {:?}", f, set);
             }
         }
     }
@@ -493,4 +499,31 @@ fn requires_decides_the_documented_examples() {
             "{text}"
         );
     }
+}
+
+/// `requires_one_of` sets several predicates false at once: `(F a | F b) & F c`
+/// needs one of `a, b` (no Boolean `c` satisfies it without both, over a
+/// 6-step trace) but neither alone (a `b` or an `a` trace does).
+#[test]
+fn requires_one_of_sets_the_predicates_false_together() {
+    let f: Formula = "(F[0,5] a | F[0,5] b) & F[0,5] c".parse().unwrap();
+    assert!(f.requires_one_of(&["a", "b"]));
+    assert!(!f.requires("a") && !f.requires("b"));
+    assert!(f.requires("c"));
+    let n = 6;
+    let sat = |a: f64, b: f64| {
+        (0..1u32 << n).any(|bits| {
+            let c = (0..n)
+                .map(|t| if bits >> t & 1 == 1 { 1.0 } else { -1.0 })
+                .collect();
+            let sig = BTreeMap::from([
+                ("a".to_owned(), vec![a; n]),
+                ("b".to_owned(), vec![b; n]),
+                ("c".to_owned(), c),
+            ]);
+            naive(&f, &sig, 0, n) > 0.0
+        })
+    };
+    assert!(!sat(-1.0, -1.0));
+    assert!(sat(1.0, -1.0) && sat(-1.0, 1.0));
 }

@@ -81,7 +81,7 @@ impl Default for AntSettings {
 /// records for the same config, so that resuming a dataset made by another
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
-/// Panda blocked-target scene rule (`panda.scene.reject_blocked_targets`).
+/// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
 pub const GENERATOR_REVISION: u32 = 3;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
@@ -257,7 +257,7 @@ pub struct TallyEntry {
     pub demos: u64,
     /// Failure reason.
     pub failure: Option<String>,
-    /// Scenes redrawn by the Panda blocked-target rule before this record's.
+    /// Scenes redrawn by the Panda unreachable-task rule before this record's.
     #[serde(default)]
     pub rejected_scenes: u64,
 }

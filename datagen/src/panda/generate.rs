@@ -57,13 +57,14 @@ pub struct PandaOutcome {
     pub record: Option<PandaRecord>,
     /// Why not.
     pub failure: Option<String>,
-    /// Scenes the blocked-target rule redrew before this record's.
+    /// Scenes the unreachable-task rule redrew before this record's.
     pub rejected_scenes: u32,
 }
 
 /// Draws a record's task from its generator `rng`: [`PandaTask::sample_checked`]
-/// with the blocked-target rule (no required target may be blocked,
-/// [`PandaSolver::required_blocked_target`]) when `cfg.reject_blocked_targets`,
+/// with the unreachable-task rule (the formula may not need targets the arm
+/// cannot reach without contact, [`PandaSolver::unreachable_requirement`])
+/// when `cfg.reject_unreachable_tasks`,
 /// else the reference rules alone.
 pub fn sample_record_task<R: rand::Rng + ?Sized>(
     solver: &PandaSolver,
@@ -72,7 +73,7 @@ pub fn sample_record_task<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<CheckedTask, TaskError> {
     PandaTask::sample_checked(rng, cfg, skeleton, None, |task| {
-        !cfg.reject_blocked_targets || solver.required_blocked_target(task).is_none()
+        !cfg.reject_unreachable_tasks || solver.unreachable_requirement(task).is_none()
     })
 }
 

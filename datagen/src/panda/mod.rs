@@ -5,8 +5,8 @@
 //! Data flow: `(seed, record)` -> [`crate::seed::record_rng`] -> task skeleton
 //! (family, formula shape, how many targets and which sit under OR nodes) ->
 //! scene objects placed with rejection -> formula with object identities
-//! (redrawn while it requires a blocked target,
-//! [`PandaSolver::required_blocked_target`]) ->
+//! (redrawn while it needs a target the arm cannot reach without contact,
+//! [`PandaSolver::unreachable_requirement`]) ->
 //! [`vtla::stl::TaskGraph`] for the model and predicate geometry for the
 //! expert solver and the evaluation.
 
@@ -19,6 +19,7 @@ mod tasks;
 pub use generate::{
     PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
 };
+pub use posture::GoalAccess;
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 pub use solver::{DT, Demonstration, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig};
 pub use tasks::{

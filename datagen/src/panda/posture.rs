@@ -41,6 +41,20 @@ const MAX_TILT: f64 = 0.42;
 /// (rad); the other half start anywhere within the joint limits.
 const SEED_JITTER: f64 = 0.8;
 
+/// How the arm can hold a target's goal, from [`PandaSolver::goal_access`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoalAccess {
+    /// A goal posture that touches nothing is known.
+    Clear,
+    /// Gripper-down IK reaches the goal, but every goal posture found touches
+    /// an obstacle, the table or the arm itself (in practice: a cube right
+    /// under a floating sphere).
+    Blocked,
+    /// Gripper-down IK does not reach the goal (targets under OR nodes may
+    /// lie anywhere on the table, much of it out of reach).
+    OutOfReach,
+}
+
 /// A term of a posture's score with its gradient in joint space.
 type Term = (f64, [f64; DOF]);
 
@@ -72,37 +86,51 @@ impl PandaSolver {
             .fold(own, f64::min)
     }
 
-    /// Whether target `o` of the scene `objects` is *blocked*: gripper-down
-    /// IK reaches its goal (IK itself ignores the obstacles; as for the warm
-    /// start, a hand tilted away from an obstacle above is tried first), yet
-    /// every posture it finds,
-    /// and every posture of the wider search of [`Self::clear_postures`],
-    /// touches an obstacle, the table or the arm itself. A target out of the
-    /// arm's reach is not blocked (targets under OR nodes may lie anywhere on
-    /// the table). Deterministic: every draw comes from generators keyed by
-    /// the target's position, so the answer is a function of the scene alone.
-    pub fn is_blocked(&self, o: &SceneObject, objects: &[SceneObject]) -> bool {
+    /// Whether and how the arm can hold target `o`'s goal (the scene is
+    /// `objects`): [`GoalAccess::OutOfReach`] when gripper-down IK finds no
+    /// posture (IK itself ignores the obstacles; as for the warm start, a hand
+    /// tilted away from an obstacle above is tried first), else
+    /// [`GoalAccess::Blocked`] when every posture it finds, and every posture
+    /// of the wider search of [`Self::clear_postures`], touches an obstacle,
+    /// the table or the arm itself, else [`GoalAccess::Clear`]. Obstacles
+    /// are [`GoalAccess::Clear`] (not goals). Deterministic: every draw comes
+    /// from generators keyed by the target's position, so the answer is a
+    /// function of the scene alone.
+    pub fn goal_access(&self, o: &SceneObject, objects: &[SceneObject]) -> GoalAccess {
         if o.role == ObjectRole::Obstacle {
-            return false;
+            return GoalAccess::Clear;
         }
         let obstacles = Self::obstacles(objects);
         let seeds = self.ik_seeds(&mut ChaCha8Rng::seed_from_u64(search_key(o)));
         let postures = self.target_postures(o, objects, 0.0, &seeds);
-        !postures.is_empty()
-            && !self.any_clear(&postures, &obstacles)
-            && self.clear_postures_of(o, &obstacles).is_empty()
+        if postures.is_empty() {
+            GoalAccess::OutOfReach
+        } else if self.any_clear(&postures, &obstacles)
+            || !self.clear_postures_of(o, &obstacles).is_empty()
+        {
+            GoalAccess::Clear
+        } else {
+            GoalAccess::Blocked
+        }
     }
 
-    /// The first target that `task`'s formula requires
-    /// ([`Formula::requires`](vtla::stl::Formula::requires): no satisfying
-    /// trace avoids its goal) and that [`Self::is_blocked`]: a task no
-    /// trajectory of the real arm can satisfy (up to the search's reach).
-    pub fn required_blocked_target(&self, task: &PandaTask) -> Option<u32> {
+    /// The targets of `task` whose goals the arm cannot hold without
+    /// contact ([`Self::goal_access`] not clear), when the formula needs one
+    /// of them ([`Formula::requires_one_of`](vtla::stl::Formula::requires_one_of):
+    /// no satisfying trace avoids all their goals); `None` when it does not.
+    /// `Some` marks a task that no trajectory of the real arm satisfies, up
+    /// to the reach of the IK and posture searches.
+    pub fn unreachable_requirement(&self, task: &PandaTask) -> Option<Vec<u32>> {
         let objects = &task.scene.objects;
-        task.scene
+        let lost: Vec<(u32, String)> = task
+            .scene
             .targets()
-            .find(|o| task.formula.requires(&goal_predicate(o.id)) && self.is_blocked(o, objects))
-            .map(|o| o.id)
+            .filter(|o| self.goal_access(o, objects) != GoalAccess::Clear)
+            .map(|o| (o.id, goal_predicate(o.id)))
+            .collect();
+        let names: Vec<&str> = lost.iter().map(|(_, n)| n.as_str()).collect();
+        (!lost.is_empty() && task.formula.requires_one_of(&names))
+            .then(|| lost.iter().map(|(id, _)| *id).collect())
     }
 
     /// [`Self::clear_postures`] of target `o`'s goal, drawn from a generator
@@ -382,7 +410,8 @@ mod tests {
     }
 
     /// A target is blocked exactly when it is within reach and every goal
-    /// posture touches something, by closed-form geometry:
+    /// posture touches something, and out of reach when no posture reaches
+    /// it, by closed-form geometry:
     /// - cube `a = 0.03` on the table at `c`, goal point `p = c + 0.1 z`; a
     ///   sphere of radius 0.06 centred at `p + 0.05 z`. Any goal posture has
     ///   its flange within `a` of `p` and `u` (flange -> link 7) with
@@ -395,19 +424,29 @@ mod tests {
     /// - a cube at (0.85, 0.70) is 1.12 m from the shoulder (joint 2 at
     ///   z = 0.933), farther than the arm's longest reach from there,
     ///   `|(0.316, 0.0825)| + |(0.384, 0.0825)| + 0.088 + 0.107 = 0.914` m:
-    ///   out of reach, so not blocked whatever is above it.
+    ///   out of reach, whatever is above it.
     #[test]
-    fn blocked_targets_are_reachable_ones_every_goal_posture_of_which_touches() {
+    fn goal_access_is_blocked_when_reachable_but_every_goal_posture_touches() {
         let solver = PandaSolver::new().unwrap();
         let c = [0.5, 0.0, 0.65];
         let p = [c[0], c[1], c[2] + PandaGoal::HEIGHT_OFFSET];
         let near = cube(2, c, 0.03);
         let lid = sphere(5, [p[0], p[1], p[2] + 0.05], 0.06);
-        assert!(solver.is_blocked(&near, &[near.clone(), lid.clone()]));
-        assert!(!solver.is_blocked(&lid, &[near.clone(), lid.clone()]));
+        let access = |o: &SceneObject, objects: &[SceneObject]| solver.goal_access(o, objects);
+        assert_eq!(
+            access(&near, &[near.clone(), lid.clone()]),
+            GoalAccess::Blocked
+        );
+        assert_eq!(
+            access(&lid, &[near.clone(), lid.clone()]),
+            GoalAccess::Clear
+        );
 
         // Free: an independent IK posture reaches the goal and touches nothing.
-        assert!(!solver.is_blocked(&near, std::slice::from_ref(&near)));
+        assert_eq!(
+            access(&near, std::slice::from_ref(&near)),
+            GoalAccess::Clear
+        );
         let chain = &solver.chain;
         let target = IkTarget {
             link: solver.link8,
@@ -424,23 +463,43 @@ mod tests {
             .unwrap();
         assert!(ik.position_error < 1e-3 && report.first_hit.is_none());
 
-        // Out of reach: not blocked, with or without a lid.
+        // Out of reach, with or without a lid.
         let far = cube(1, [0.85, 0.70, 0.65], 0.03);
         let lid_far = sphere(5, [0.85, 0.70, 0.80], 0.06);
-        assert!(!solver.is_blocked(&far, &[far.clone(), lid_far]));
+        assert_eq!(
+            access(&far, std::slice::from_ref(&far)),
+            GoalAccess::OutOfReach
+        );
+        assert_eq!(
+            access(&far, &[far.clone(), lid_far]),
+            GoalAccess::OutOfReach
+        );
 
-        // A task needs a blocked target unless an OR branch avoids it.
+        // A task is unreachable when it needs such targets: a blocked one,
+        // or one of them when every OR branch holds one; not when a branch
+        // with a clear target remains.
+        let free = cube(3, [0.45, -0.3, 0.65], 0.03);
         let scene = PandaScene {
-            objects: vec![near, far, lid],
+            objects: vec![near, far, free, lid],
         };
         let task = |text: &str| PandaTask {
             family: Family::AndOr,
             formula: text.parse().unwrap(),
             scene: scene.clone(),
         };
-        let needs = task("F[0,64] goal_O2 & G[0,64] !obs_O5");
-        assert_eq!(solver.required_blocked_target(&needs), Some(2));
-        let avoids = task("(F[0,64] goal_O2 | F[0,64] goal_O1) & G[0,64] !obs_O5");
-        assert_eq!(solver.required_blocked_target(&avoids), None);
+        let needs = |text: &str| solver.unreachable_requirement(&task(text));
+        assert_eq!(
+            needs("F[0,64] goal_O2 & F[0,64] goal_O3 & G[0,64] !obs_O5"),
+            Some(vec![2, 1])
+        );
+        assert_eq!(
+            needs("(F[0,64] goal_O2 | F[0,64] goal_O1) & G[0,64] !obs_O5"),
+            Some(vec![2, 1])
+        );
+        assert_eq!(
+            needs("(F[0,64] goal_O2 | F[0,64] goal_O3) & G[0,64] !obs_O5"),
+            None
+        );
+        assert_eq!(needs("F[0,64] goal_O3 & G[0,64] !obs_O5"), None);
     }
 }

@@ -62,19 +62,21 @@ pub struct SceneConfig {
     /// Object draws in all before giving up: each object is redrawn up to 100
     /// times, and the scene restarted when one does not fit (default: 1000).
     pub max_attempts: usize,
-    /// Redraw the scene of a task that requires a *blocked* target (default:
-    /// true). A target is blocked when the arm reaches it gripper-down with
-    /// the obstacles ignored, but no goal posture found reaches it without
-    /// touching an obstacle, the table or itself (in practice a cube under a
-    /// floating sphere, where the wrist would have to be inside the sphere);
-    /// the task requires it when no satisfying trace avoids its goal (an OR
-    /// branch may avoid it). Not a reference rule: the reference keeps such
-    /// tasks, its skeleton of points does not see the contact, and with the
-    /// real arm geometry about 3% of its records are then unsolvable. The
-    /// redraw keeps the family, and nearly always the formula shape and the
-    /// obstacle count (`PandaTask::sample_checked`). `false` gives the
-    /// reference distribution. See `PandaSolver::required_blocked_target`.
-    pub reject_blocked_targets: bool,
+    /// Redraw the scene of an *unreachable* task (default: true): one whose
+    /// formula cannot be satisfied without the goal of a target that the arm
+    /// cannot hold without contact, either out of reach (targets under OR
+    /// nodes may lie anywhere on the table; the rule fires only when every
+    /// branch needs such a target) or blocked: reached gripper-down with the
+    /// obstacles ignored, but touching an obstacle, the table or itself in
+    /// every goal posture found (in practice a cube under a floating
+    /// sphere, where the wrist would have to be inside the sphere). Not a
+    /// reference rule: the reference keeps such tasks, its skeleton of points
+    /// does not see the contact, and with the real arm geometry about 3% of
+    /// its records are then unsolvable. The redraw keeps the family, and
+    /// nearly always the formula shape and the obstacle count
+    /// (`PandaTask::sample_checked`). `false` gives the reference
+    /// distribution. See `PandaSolver::unreachable_requirement`.
+    pub reject_unreachable_tasks: bool,
 }
 
 impl Default for SceneConfig {
@@ -93,7 +95,7 @@ impl Default for SceneConfig {
             min_gap: 0.01,
             skeleton_clearance: 0.3,
             max_attempts: 1000,
-            reject_blocked_targets: true,
+            reject_unreachable_tasks: true,
         }
     }
 }

@@ -43,17 +43,16 @@
 //! temperature, so the objective tracks the exact robustness it is judged by.
 //!
 //! Measured on 200 records per seed (release build), with the default
-//! blocked-target scene rule (`SceneConfig::reject_blocked_targets`): seed 0
-//! 194 solved (97%), seed 1 195, seed 2 193, seed 3 194; every family >= 90%;
-//! 2.4% of records had a scene redrawn. Under the reference distribution
-//! (rule off): 189, 190, 189, 191. The failures left are mostly windows too
-//! close in time for the 1 rad/s joint-speed limit, OR branches whose
-//! targets lie outside the workspace, targets whose best goal posture clears
-//! the obstacle by a millimetre, or a blocked target in an OR branch that
-//! the solver did not avoid; those the rule removes have a required
-//! target right under a floating obstacle, for which no collision-free
-//! gripper-down goal posture is known (`examples/panda_reach_static.rs`
-//! samples thousands and finds none).
+//! unreachable-task scene rule (`SceneConfig::reject_unreachable_tasks`):
+//! seed 0 194 solved (97%), seed 1 195, seed 2 193, seed 3 196; every
+//! family at 90% or more; 2.8% of records had a scene redrawn. Under the reference
+//! distribution (rule off): 189, 190, 189, 191. The failures left are mostly
+//! windows too close in time for the 1 rad/s joint-speed limit, or targets
+//! whose best goal posture clears the obstacle by a millimetre. The tasks
+//! the rule redraws need a target right under a floating obstacle, for which
+//! no collision-free gripper-down goal posture is known
+//! (`examples/panda_reach_static.rs` samples thousands and finds none), or
+//! have every OR branch out of reach.
 
 // Index loops over the seven joints and the 65 states read clearer than zips.
 #![allow(clippy::needless_range_loop)]

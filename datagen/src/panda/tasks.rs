@@ -58,7 +58,7 @@ pub enum TaskError {
     /// Every task whose scene fitted on the table failed the check of
     /// [`PandaTask::sample_checked`].
     #[error(
-        "all {scenes} placed scenes failed the task check (in datagen: a required target blocked by obstacles, see `panda.scene.reject_blocked_targets`)"
+        "all {scenes} placed scenes failed the task check (in datagen: a task that needs an unreachable target, see `panda.scene.reject_unreachable_tasks`)"
     )]
     Rejected {
         /// Scenes placed and rejected.
@@ -303,7 +303,7 @@ impl PandaTask {
     }
 
     /// Samples a task of `family` that also passes `accept` (the datagen
-    /// pipeline passes the blocked-target rule, [`super::sample_record_task`]).
+    /// pipeline passes the unreachable-task rule, [`super::sample_record_task`]).
     /// A rejected task is redrawn with the same template and obstacle count
     /// (up to `CHECK_TRIES` placements; then, like a placement that does not
     /// fit, with a new obstacle count, and after `OBSTACLE_TRIES` counts with

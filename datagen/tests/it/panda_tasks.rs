@@ -308,14 +308,15 @@ fn a_task_check_redraws_the_placement_and_keeps_template_and_obstacle_count() {
 /// requires a cube (O10) under a floating sphere (O3) whose every goal
 /// posture puts the wrist into the sphere (an independent sampler,
 /// `examples/panda_reach_static.rs`, finds none of 2,400 goal postures
-/// clear). The pipeline's sampler redraws that scene unless
-/// `reject_blocked_targets` is off, and then draws exactly the reference task.
+/// clear; the other targets are clear). The pipeline's sampler redraws that
+/// scene unless
+/// `reject_unreachable_tasks` is off, and then draws exactly the reference task.
 #[test]
-fn record_tasks_redraw_blocked_scenes_unless_told_not_to() {
+fn record_tasks_redraw_unreachable_tasks_unless_told_not_to() {
     let solver = PandaSolver::new().unwrap();
     let skeleton = Skeleton::panda_q0().unwrap();
     let reference = SceneConfig {
-        reject_blocked_targets: false,
+        reject_unreachable_tasks: false,
         ..SceneConfig::default()
     };
     let plain = PandaTask::sample(&mut record_rng(0, 189), &reference, &skeleton, None).unwrap();
@@ -326,7 +327,7 @@ fn record_tasks_redraw_blocked_scenes_unless_told_not_to() {
     );
     assert_eq!(plain.family, Family::Until);
     assert!(plain.formula.requires("goal_O10"), "{}", plain.text());
-    assert_eq!(solver.required_blocked_target(&plain), Some(10));
+    assert_eq!(solver.unreachable_requirement(&plain), Some(vec![10]));
     let off = sample_record_task(&solver, &skeleton, &reference, &mut record_rng(0, 189)).unwrap();
     assert_eq!((&off.task, off.rejected_scenes), (&plain, 0));
 
@@ -338,6 +339,6 @@ fn record_tasks_redraw_blocked_scenes_unless_told_not_to() {
     )
     .unwrap();
     assert!(on.rejected_scenes >= 1);
-    assert_eq!(solver.required_blocked_target(&on.task), None);
+    assert_eq!(solver.unreachable_requirement(&on.task), None);
     assert_eq!(anonymous(&on.task.formula), anonymous(&plain.formula));
 }
