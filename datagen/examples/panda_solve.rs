@@ -11,11 +11,10 @@
 //! `REFERENCE_SCENES=1` samples without the unreachable-task rule.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use vtla_datagen::panda::{
     PandaSolver, PandaTask, SceneConfig, Skeleton, SolverConfig, sample_record_task,
 };
@@ -34,16 +33,16 @@ fn main() {
         .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect());
     let only: Option<u64> = std::env::var("RECORD").ok().and_then(|s| s.parse().ok());
     let rejected = AtomicUsize::new(0);
+    let scene_cfg = SceneConfig {
+        reject_unreachable_tasks: std::env::var_os("REFERENCE_SCENES").is_none(),
+        ..SceneConfig::default()
+    };
     let results: Vec<(usize, bool, f64, String)> = (0..n)
         .into_par_iter()
         .filter(|i| only.is_none_or(|o| o == *i))
         .filter(|i| records.as_ref().is_none_or(|r| r.contains(i)))
         .map(|i| {
             let mut rng = record_rng(seed, i);
-            let scene_cfg = SceneConfig {
-                reject_unreachable_tasks: std::env::var_os("REFERENCE_SCENES").is_none(),
-                ..SceneConfig::default()
-            };
             let checked = sample_record_task(&solver, &skeleton, &scene_cfg, &mut rng).unwrap();
             rejected.fetch_add(checked.rejected_scenes as usize, Ordering::Relaxed);
             let task = checked.task;

@@ -61,11 +61,11 @@ pub struct PandaOutcome {
     pub rejected_scenes: u32,
 }
 
-/// Draws a record's task from its generator `rng`: [`PandaTask::sample_checked`]
-/// with the unreachable-task rule (the formula may not need targets the arm
-/// cannot reach without contact, [`PandaSolver::unreachable_requirement`])
-/// when `cfg.reject_unreachable_tasks`,
-/// else the reference rules alone.
+/// Draws a record's task from its generator `rng`:
+/// [`PandaTask::sample_checked`] with the unreachable-task rule (the formula
+/// may not need targets the arm cannot reach without contact,
+/// [`PandaSolver::unreachable_requirement`]) when
+/// `cfg.reject_unreachable_tasks`, else the reference rules alone.
 pub fn sample_record_task<R: rand::Rng + ?Sized>(
     solver: &PandaSolver,
     skeleton: &Skeleton,

@@ -15,6 +15,8 @@ mod posture;
 mod scene;
 mod solver;
 mod tasks;
+#[cfg(test)]
+mod test_objects;
 
 pub use generate::{
     PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,

@@ -334,8 +334,22 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use vtla::robot::{SweepChecker, SweepOptions};
 
+    use super::super::test_objects::{cube, sphere};
     use super::super::{Family, PandaScene};
     use super::*;
+
+    /// The gripper-down IK solution from `q0` with the flange at `point`.
+    fn gripper_down_ik(solver: &PandaSolver, point: Vector3<f64>) -> vtla::robot::IkSolution {
+        let target = IkTarget {
+            link: solver.link8,
+            tool_point: Point3::origin(),
+            position: solver.base.inverse() * Point3::from(point),
+            orientation: OrientationGoal::gripper_down(),
+        };
+        IkSolver::new(&solver.chain, IkOptions::default())
+            .solve(&target, &solver.q0)
+            .unwrap()
+    }
 
     /// A cube under a floating sphere (the geometry of record 4 of seed 1):
     /// the gripper-down IK posture from `q0` puts the arm into the sphere,
@@ -355,17 +369,8 @@ mod tests {
         ];
         let chain = &solver.chain;
         let sweep = SweepChecker::new(chain, &solver.collision, SweepOptions::default());
-        let inv = solver.base.inverse();
         let point = goal.centre + Vector3::z() * PandaGoal::HEIGHT_OFFSET;
-        let target = IkTarget {
-            link: solver.link8,
-            tool_point: Point3::origin(),
-            position: inv * Point3::from(point),
-            orientation: OrientationGoal::gripper_down(),
-        };
-        let ik = IkSolver::new(chain, IkOptions::default())
-            .solve(&target, &solver.q0)
-            .unwrap();
+        let ik = gripper_down_ik(&solver, point);
         assert!(ik.position_error < 1e-3);
         let plain = sweep
             .check(&[ik.q.clone(), ik.q.clone()], &obstacles)
@@ -386,26 +391,6 @@ mod tests {
             let report = sweep.check(&[q.to_vec(), q.to_vec()], &obstacles).unwrap();
             assert!(report.first_hit.is_none(), "{:?}", report.first_hit);
             assert!(report.min_distance > 0.0);
-        }
-    }
-
-    fn cube(id: u32, centre: [f64; 3], a: f64) -> SceneObject {
-        SceneObject {
-            id,
-            role: ObjectRole::Target,
-            shape: vtla::scene::Shape::Cube,
-            centre,
-            size: a,
-        }
-    }
-
-    fn sphere(id: u32, centre: [f64; 3], r: f64) -> SceneObject {
-        SceneObject {
-            id,
-            role: ObjectRole::Obstacle,
-            shape: vtla::scene::Shape::Sphere,
-            centre,
-            size: r,
         }
     }
 
@@ -447,17 +432,8 @@ mod tests {
             access(&near, std::slice::from_ref(&near)),
             GoalAccess::Clear
         );
-        let chain = &solver.chain;
-        let target = IkTarget {
-            link: solver.link8,
-            tool_point: Point3::origin(),
-            position: solver.base.inverse() * Point3::from(p),
-            orientation: OrientationGoal::gripper_down(),
-        };
-        let ik = IkSolver::new(chain, IkOptions::default())
-            .solve(&target, &solver.q0)
-            .unwrap();
-        let sweep = SweepChecker::new(chain, &solver.collision, SweepOptions::default());
+        let ik = gripper_down_ik(&solver, Vector3::from(p));
+        let sweep = SweepChecker::new(&solver.chain, &solver.collision, SweepOptions::default());
         let report = sweep
             .check(&[ik.q.clone(), ik.q.clone()], &[Obstacle::panda_table()])
             .unwrap();

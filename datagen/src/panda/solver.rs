@@ -1284,22 +1284,9 @@ mod tests {
     /// hand axis) is farther from the obstacle than with the hand straight down.
     #[test]
     fn tilted_goal_keeps_the_goal_and_clears_the_obstacle() {
-        use vtla::scene::Shape;
-        let object = |id, role, shape, centre, size| SceneObject {
-            id,
-            role,
-            shape,
-            centre,
-            size,
-        };
-        let cube = object(3, ObjectRole::Target, Shape::Cube, [0.45, 0.2, 0.66], 0.04);
-        let sphere = object(
-            5,
-            ObjectRole::Obstacle,
-            Shape::Sphere,
-            [0.47, 0.19, 0.9],
-            0.06,
-        );
+        use crate::panda::test_objects::{cube, sphere};
+        let cube = cube(3, [0.45, 0.2, 0.66], 0.04);
+        let sphere = sphere(5, [0.47, 0.19, 0.9], 0.06);
         let goal = PandaGoal {
             centre: Vector3::from(cube.centre),
             half_size: cube.size,

@@ -176,9 +176,7 @@ impl Template {
             scene,
         }
     }
-}
 
-impl Template {
     fn slot(&mut self, under_or: bool) -> Formula {
         self.under_or.push(under_or);
         Formula::pred(format!("slot{}", self.under_or.len() - 1))
