@@ -88,12 +88,36 @@ fn jobs_1_and_2_give_identical_bytes_and_resume_keeps_files() {
             "{name} contains {root}"
         );
     }
-    // Summary counts agree with the index.
+    // Summary counts agree with what was written: solved records and their
+    // demonstrations read back, families 0..3 partitioning the records, and
+    // the redrawn scenes of the sidecars' tallies.
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.path().join("summary.json")).unwrap()).unwrap();
     let ds = vtla::episode::Dataset::open(a.path()).unwrap();
     assert_eq!(s["records"], 5);
     assert_eq!(s["solved"].as_u64().unwrap(), ds.len() as u64);
+    let demos: usize = (0..ds.len()).map(|k| ds.get(k).unwrap().demos.len()).sum();
+    assert_eq!(s["demos"].as_u64().unwrap(), demos as u64);
+    let fam = s["per_family"].as_object().unwrap();
+    assert_eq!(fam.keys().collect::<Vec<_>>(), ["0", "1", "2", "3"]);
+    let sum = |key: &str| fam.values().map(|f| f[key].as_u64().unwrap()).sum::<u64>();
+    assert_eq!((sum("records"), sum("solved")), (5, ds.len() as u64));
+    assert!(s["seconds_per_record"].as_f64().unwrap() > 0.0);
+    let redrawn: u64 = (0..3)
+        .map(|k| {
+            let side: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(a.path().join(format!("episodes-{k:05}.json"))).unwrap(),
+            )
+            .unwrap();
+            side["tallies"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|t| t["rejected_scenes"].as_u64().unwrap())
+                .sum::<u64>()
+        })
+        .sum();
+    assert_eq!(s["rejected_scenes"].as_u64().unwrap(), redrawn);
 
     // Resume: the same command keeps every file.
     let r = run(a.path(), &c, 2, Shard::default()).unwrap();

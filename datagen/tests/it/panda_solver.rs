@@ -82,6 +82,16 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
             assert_eq!(d.q.len(), STEPS + 1);
             assert_eq!(d.u.len(), STEPS);
             assert_eq!(d.q[0], PANDA_Q0);
+            // Joint limits as published (REFERENCE section 3).
+            let lower = [
+                -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+            ];
+            let upper = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973];
+            for q in &d.q {
+                for k in 0..7 {
+                    assert!(q[k] >= lower[k] && q[k] <= upper[k], "joint {k}: {}", q[k]);
+                }
+            }
             for t in 0..STEPS {
                 for k in 0..7 {
                     assert!(d.u[t][k].abs() <= 1.0);
