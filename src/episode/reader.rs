@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, OnceLock};
 
 use foxglove::Decode as _;
 use mcap::records::{ChunkIndex, Record, op};
@@ -203,10 +203,13 @@ pub struct FileInfo {
 
 /// One MCAP episode file, read through its summary (chunk indexes): reading a
 /// record decompresses only the chunks that overlap its time window.
+///
+/// Reads are positional (`pread`), so one reader serves concurrent
+/// [`EpisodeReader::episode`] calls from many threads without a lock.
 #[derive(Debug)]
 pub struct EpisodeReader {
     path: PathBuf,
-    file: Mutex<File>,
+    file: File,
     len: u64,
     summary: mcap::Summary,
     info: FileInfo,
@@ -280,7 +283,7 @@ impl EpisodeReader {
                 records: Vec::new(),
             },
             path,
-            file: Mutex::new(file),
+            file,
             len,
             summary,
         };
@@ -357,10 +360,7 @@ impl EpisodeReader {
             return Err(bad("record too large"));
         }
         let mut buf = vec![0u8; length as usize];
-        let mut f = self.file.lock().map_err(|_| bad("file lock poisoned"))?;
-        f.seek(SeekFrom::Start(offset))
-            .and_then(|_| f.read_exact(&mut buf))
-            .map_err(io_err(&self.path))?;
+        read_exact_at(&self.file, &mut buf, offset).map_err(io_err(&self.path))?;
         Ok(buf)
     }
 
@@ -596,6 +596,28 @@ impl EpisodeReader {
     }
 }
 
+/// Fills `buf` from `file` at `offset` without moving a shared cursor.
+#[cfg(unix)]
+fn read_exact_at(file: &File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+}
+
+/// Fills `buf` from `file` at `offset` without moving a shared cursor.
+#[cfg(windows)]
+fn read_exact_at(file: &File, mut buf: &mut [u8], mut offset: u64) -> std::io::Result<()> {
+    use std::os::windows::fs::FileExt;
+    while !buf.is_empty() {
+        match file.seek_read(buf, offset)? {
+            0 => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            n => {
+                buf = &mut buf[n..];
+                offset += n as u64;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Parses the records inside one top-level chunk record (`bytes` = opcode,
 /// length, body), validating the chunk CRC before yielding anything.
 fn chunk_records(bytes: &[u8]) -> mcap::McapResult<Vec<Record<'static>>> {
@@ -649,11 +671,17 @@ fn calibration_from_proto(c: foxglove::messages::CameraCalibration) -> CameraCal
 }
 
 /// A dataset directory: `index.json` plus the episode files it names.
+///
+/// Each episode file is opened once, on first use, and then shared: random
+/// access from many threads ([`Dataset::get`]) neither reopens files nor
+/// waits on a lock.
 #[derive(Debug)]
 pub struct Dataset {
     dir: PathBuf,
     index: DatasetIndex,
-    open: Mutex<Option<(String, std::sync::Arc<EpisodeReader>)>>,
+    /// File name -> its slot in `readers`.
+    files: BTreeMap<String, usize>,
+    readers: Vec<OnceLock<Arc<EpisodeReader>>>,
 }
 
 /// Name of the merged dataset index.
@@ -685,10 +713,21 @@ impl Dataset {
                 });
             }
         }
+        let mut files = BTreeMap::new();
+        for name in index
+            .files
+            .iter()
+            .chain(index.entries.iter().map(|e| &e.file))
+        {
+            let next = files.len();
+            files.entry(name.clone()).or_insert(next);
+        }
+        let readers = (0..files.len()).map(|_| OnceLock::new()).collect();
         Ok(Dataset {
             dir,
             index,
-            open: Mutex::new(None),
+            files,
+            readers,
         })
     }
 
@@ -717,21 +756,19 @@ impl Dataset {
         self.index.entries.iter().filter(move |e| e.split == split)
     }
 
-    /// Opens (or reuses the last opened) file of an entry.
-    pub fn reader(&self, file: &str) -> Result<std::sync::Arc<EpisodeReader>> {
+    /// The reader of one of the dataset's files, opened on first use and
+    /// shared afterwards. A file the index does not name is opened afresh.
+    pub fn reader(&self, file: &str) -> Result<Arc<EpisodeReader>> {
         let path = self.dir.join(file);
-        let mut guard = self.open.lock().map_err(|_| EpisodeError::Index {
-            path: self.dir.join(INDEX_FILE),
-            reason: "reader cache poisoned".into(),
-        })?;
-        if let Some((name, r)) = guard.as_ref()
-            && name == file
-        {
+        let Some(slot) = self.files.get(file).and_then(|&k| self.readers.get(k)) else {
+            return Ok(Arc::new(EpisodeReader::open(&path)?));
+        };
+        if let Some(r) = slot.get() {
             return Ok(r.clone());
         }
-        let r = std::sync::Arc::new(EpisodeReader::open(&path)?);
-        *guard = Some((file.to_owned(), r.clone()));
-        Ok(r)
+        // Two threads may both open the file the first time; one result is kept.
+        let r = Arc::new(EpisodeReader::open(&path)?);
+        Ok(slot.get_or_init(|| r).clone())
     }
 
     /// The `k`-th entry's episode (random access: reads only its chunks).

@@ -1,0 +1,323 @@
+//! `vtla-train`: trains a Vision-TL-Action model (or a baseline) from
+//! datagen episodes, and samples candidate trajectories from a trained run.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use vtla::episode::Dataset;
+use vtla_learn::config::{ModelKind, Preset, RunConfig};
+use vtla_learn::data::TensorCache;
+use vtla_learn::train::{self, Event, TrainOptions, cache_spec};
+use vtla_learn::{DeviceChoice, Generator};
+
+/// Train Vision-TL-Action models and their baselines from datagen episodes.
+///
+/// `vtla-train --data DIR --out RUN` trains the paper's model with the
+/// paper's defaults (`--preset small` for a 2-core CPU). RUN receives
+/// `config.toml` (everything resolved), `checkpoints/` (safetensors, loadable
+/// with `safetensors.torch.load_file`) and `metrics.jsonl`. Rerunning the same
+/// command resumes from the last checkpoint; a RUN made with another config
+/// is refused.
+///
+/// Examples:
+///   vtla-train --data data/panda --out runs/panda-small --preset small
+///   vtla-train --data data/panda --out runs/oracle --model oracle --steps 2000
+///   vtla-train sample --run runs/panda-small --data data/panda --record 3 --k 16
+#[derive(Debug, Parser)]
+#[command(
+    name = "vtla-train",
+    version,
+    verbatim_doc_comment,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    train: TrainArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Write K candidate trajectories of one record as JSON.
+    Sample(SampleArgs),
+    /// Plot the loss curves of one or more runs (metrics.jsonl) as a PNG.
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, Args)]
+struct PlotArgs {
+    /// Run directories (one line each; label = the directory name).
+    #[arg(long = "run", required = true)]
+    runs: Vec<PathBuf>,
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Figure title.
+    #[arg(long, default_value = "training loss")]
+    title: String,
+}
+
+#[derive(Debug, Args)]
+struct TrainArgs {
+    /// Dataset directory (datagen output with index.json).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Run directory to create or resume.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// TOML file overriding any config field (see the crate docs of vtla_learn::config).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Starting preset: paper (the defaults, for a GPU) or small (2-core CPU).
+    #[arg(long, value_enum, default_value = "paper")]
+    preset: Preset,
+    /// Model: vtla (the paper's), oracle (exact geometry, no images) or fusion.
+    #[arg(long, value_enum, default_value = "vtla")]
+    model: ModelKind,
+    /// Length of the main stage in optimiser steps (other stages keep theirs).
+    #[arg(long, conflicts_with = "epochs")]
+    steps: Option<u64>,
+    /// Length of the main stage in epochs.
+    #[arg(long)]
+    epochs: Option<f64>,
+    /// Device: cpu, cuda, or auto (CUDA when libtorch finds a GPU).
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// Seed of every random draw.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Stop after this many steps in total (with a checkpoint), as if interrupted.
+    #[arg(long, hide = true)]
+    stop_after: Option<u64>,
+}
+
+#[derive(Debug, Args)]
+struct SampleArgs {
+    /// Run directory (its latest checkpoint) or a checkpoint file.
+    #[arg(long)]
+    run: PathBuf,
+    /// Dataset directory holding the record.
+    #[arg(long)]
+    data: PathBuf,
+    /// Record index.
+    #[arg(long)]
+    record: u64,
+    /// Number of candidates.
+    #[arg(long, default_value_t = 16)]
+    k: i64,
+    /// Sampling seed.
+    #[arg(long, default_value_t = 1007)]
+    seed: u64,
+    /// Euler steps (default: the run's sample_steps).
+    #[arg(long)]
+    steps: Option<i64>,
+    /// Device.
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// Output JSON file (default: standard output).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Sample(a)) => sample(&a),
+        Some(Command::Plot(a)) => plot(&a),
+        None => run_train(&cli.train),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn resolve(a: &TrainArgs, data: &Path) -> Result<RunConfig> {
+    let ds = Dataset::open(data).with_context(|| format!("opening dataset {}", data.display()))?;
+    let mut cfg = RunConfig::preset(a.preset, ds.index().domain, a.model);
+    if let Some(path) = &a.config {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        cfg = cfg.merge_toml(&text, &path.display().to_string())?;
+    }
+    cfg.model.kind = a.model;
+    if let Some(s) = a.seed {
+        cfg.train.seed = s;
+    }
+    if let Some(main) = cfg.train.stages.first_mut() {
+        if let Some(s) = a.steps {
+            main.steps = Some(s);
+            main.epochs = None;
+        }
+        if let Some(e) = a.epochs {
+            main.epochs = Some(e);
+            main.steps = None;
+        }
+    }
+    cfg.validate("command line")?;
+    Ok(cfg)
+}
+
+fn bar(total: u64, template: &str) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
+    if let Ok(style) = ProgressStyle::with_template(template) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+fn run_train(a: &TrainArgs) -> Result<()> {
+    let (Some(data), Some(out)) = (&a.data, &a.out) else {
+        bail!("--data DIR and --out RUN are required (see --help)");
+    };
+    let config = resolve(a, data)?;
+    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    tracing::info!(
+        "training {} ({:?} preset) on {} with {device:?} into {}",
+        config.model.kind.name(),
+        config.preset,
+        data.display(),
+        out.display()
+    );
+    let opts = TrainOptions {
+        data: data.clone(),
+        out: out.clone(),
+        config,
+        device,
+        stop_after: a.stop_after,
+    };
+    let mut decode: Option<ProgressBar> = None;
+    let mut steps: Option<ProgressBar> = None;
+    let summary = train::train(&opts, &mut |ev| match ev {
+        Event::Decoding(done, total) => {
+            let pb = decode.get_or_insert_with(|| {
+                bar(
+                    total as u64,
+                    "decoding episodes {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}]",
+                )
+            });
+            pb.set_position(done as u64);
+        }
+        Event::Start { step, total } => {
+            if let Some(pb) = decode.take() {
+                pb.finish_and_clear();
+            }
+            let pb = bar(
+                total,
+                "{msg} {bar:30} {pos}/{len} steps [{elapsed_precise}<{eta_precise}]",
+            );
+            pb.set_position(step);
+            steps = Some(pb);
+        }
+        Event::Step(m) => {
+            if let Some(pb) = &steps {
+                pb.set_position(m.step);
+                pb.set_message(format!(
+                    "{} flow {:.4} ground {:.3} lr {:.1e}",
+                    m.stage, m.flow_loss, m.ground_loss, m.lr
+                ));
+            }
+        }
+        Event::Eval(e) => {
+            let hit = e
+                .val_hit5
+                .map(|h| format!(", hit@5 {h:.3}"))
+                .unwrap_or_default();
+            let line = format!("step {}: val flow {:.4}{hit}", e.step, e.val_flow_loss);
+            match &steps {
+                Some(pb) => pb.println(line),
+                None => eprintln!("{line}"),
+            }
+        }
+    })?;
+    if let Some(pb) = steps {
+        pb.finish_and_clear();
+    }
+    eprintln!(
+        "{} of {} steps, last flow loss {:.4}, checkpoint {}",
+        summary.step,
+        summary.total,
+        summary.last_flow_loss,
+        summary.checkpoint.display()
+    );
+    Ok(())
+}
+
+fn sample(a: &SampleArgs) -> Result<()> {
+    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let (g, _) =
+        Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
+    let cache = TensorCache::open(&a.data, &cache_spec(&g.config), &|_, _| {})
+        .with_context(|| format!("reading {}", a.data.display()))?;
+    let row = cache.row_of(a.record).with_context(|| {
+        format!(
+            "record {} is not in {} (unsolved or out of range)",
+            a.record,
+            a.data.display()
+        )
+    })?;
+    if a.k < 1 {
+        bail!("--k {}: must be >= 1", a.k);
+    }
+    let demo = Vec::<i64>::try_from(&cache.demo_record)?
+        .iter()
+        .position(|&r| r == row)
+        .context("record has no demonstration")?;
+    let ego = cache.ego.get(demo as i64);
+    let steps = a.steps.unwrap_or(g.config.train.sample_steps);
+    let x = g.sample(&cache, row, &ego, a.k, a.seed, steps); // [K, T, D]
+    let (k, t, d) = x.size3()?;
+    let flat = Vec::<f32>::try_from(&x.flatten(0, -1))?;
+    let candidates: Vec<Vec<Vec<f32>>> = flat
+        .chunks(t as usize * d as usize)
+        .map(|c| c.chunks(d as usize).map(|r| r.to_vec()).collect())
+        .collect();
+    let layout = match g.config.domain {
+        vtla::episode::Domain::Panda => "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego",
+        vtla::episode::Domain::Antmaze => "row t = [x_t, y_t, a_t (8)]",
+    };
+    let doc = serde_json::json!({
+        "record": a.record,
+        "model": g.config.model.kind.name(),
+        "seed": a.seed,
+        "steps": steps,
+        "k": k,
+        "layout": layout,
+        "ego": Vec::<f32>::try_from(&ego)?,
+        "candidates": candidates,
+    });
+    let text = serde_json::to_string(&doc)?;
+    match &a.out {
+        Some(p) => std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?,
+        None => println!("{text}"),
+    }
+    Ok(())
+}
+
+fn plot(a: &PlotArgs) -> Result<()> {
+    let mut runs = Vec::new();
+    for r in &a.runs {
+        let label = r
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        runs.push((label, vtla_learn::plot::Curves::read(r)?));
+    }
+    vtla_learn::plot::loss_curves(&runs, &a.title, &a.out)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}

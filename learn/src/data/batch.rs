@@ -1,0 +1,64 @@
+//! [`Batch`]: model inputs for a set of demonstrations, gathered from a
+//! [`TensorCache`] and moved to the model's device.
+
+use tch::{Device, Kind, Tensor};
+
+use super::cache::TensorCache;
+use super::normaliser::Normaliser;
+use crate::model::ConditionInput;
+
+/// One training or evaluation batch.
+#[derive(Debug)]
+pub struct Batch {
+    /// The conditions.
+    pub input: ConditionInput,
+    /// Normalised trajectories `[B, T, D]`.
+    pub x1: Tensor,
+    /// Grounding targets `[B, N, L]` (f32 0/1).
+    pub targets: Tensor,
+}
+
+/// The condition inputs of record rows `rows` with ego states `ego` `[B, e]`.
+pub fn condition_input(
+    cache: &TensorCache,
+    rows: &Tensor,
+    ego: &Tensor,
+    device: Device,
+) -> ConditionInput {
+    let pick = |t: &Tensor| t.index_select(0, rows).to_device(device);
+    ConditionInput {
+        features: pick(&cache.features),
+        oracle: pick(&cache.oracle),
+        adjacency: pick(&cache.adjacency),
+        node_mask: pick(&cache.node_mask),
+        images: pick(&cache.images).to_kind(Kind::Float) / 255.0,
+        ego: ego.to_device(device),
+    }
+}
+
+/// Grounding targets of record rows `rows`: `[B, N, L]`, row `i` of sample
+/// `b` = the token set of the node's object (zeros for nodes without one).
+pub fn grounding_targets(cache: &TensorCache, rows: &Tensor, device: Device) -> Tensor {
+    let obj = cache.node_object.index_select(0, rows).to_device(device); // [B, N]
+    let tokens = cache.object_tokens.index_select(0, rows).to_device(device); // [B, W, L]
+    let l = tokens.size()[2];
+    let n = obj.size()[1];
+    let b = obj.size()[0];
+    let valid = obj.ge(0).to_kind(Kind::Float).unsqueeze(-1); // [B, N, 1]
+    let idx = obj.clamp_min(0).unsqueeze(-1).expand([b, n, l], false); // [B, N, L]
+    tokens.gather(1, &idx, false).to_kind(Kind::Float) * valid
+}
+
+impl Batch {
+    /// The batch of demonstration rows `demos`.
+    pub fn gather(cache: &TensorCache, norm: &Normaliser, demos: &[i64], device: Device) -> Batch {
+        let d = Tensor::from_slice(demos);
+        let rows = cache.demo_record.index_select(0, &d);
+        let ego = cache.ego.index_select(0, &d);
+        Batch {
+            input: condition_input(cache, &rows, &ego, device),
+            x1: norm.normalise(&cache.traj.index_select(0, &d).to_device(device)),
+            targets: grounding_targets(cache, &rows, device),
+        }
+    }
+}

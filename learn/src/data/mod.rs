@@ -1,0 +1,18 @@
+//! Training data: datagen episodes decoded once into tensors.
+//!
+//! Principal types:
+//! - [`TensorCache`] ([`CacheSpec`]): every record's graph, images, token
+//!   sets and demonstrations as dense CPU tensors, cached beside the dataset.
+//! - [`Normaliser`]: min-max scaling of trajectories to `[-s, s]`.
+//! - [`Batch`]: the model inputs of a set of demonstrations on a device.
+//!
+//! Data flow: `Dataset` (vtla::episode) -> [`TensorCache`] -> [`Batch`] ->
+//! `crate::model`.
+
+mod batch;
+mod cache;
+mod normaliser;
+
+pub use batch::{Batch, condition_input, grounding_targets};
+pub use cache::{CacheSpec, TensorCache, demo_arrays, view_images};
+pub use normaliser::Normaliser;

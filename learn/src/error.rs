@@ -1,0 +1,71 @@
+//! [`LearnError`]: what the learning crate reports.
+
+use std::path::PathBuf;
+
+/// Errors of model building, data loading, training and sampling.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LearnError {
+    /// A configuration value is out of range or unparsable.
+    #[error("config {origin}: {reason}")]
+    Config {
+        /// File or source of the value.
+        origin: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Reading episodes failed.
+    #[error(transparent)]
+    Episode(#[from] vtla::episode::EpisodeError),
+    /// The dataset cannot be used for training.
+    #[error("dataset {path}: {reason}")]
+    Dataset {
+        /// Dataset directory.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A run directory is inconsistent with the command.
+    #[error("run {path}: {reason}")]
+    Run {
+        /// Run directory.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A checkpoint is unreadable or does not match the model.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// Checkpoint file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The loss became NaN or infinite.
+    #[error("non-finite loss at step {step} (stage {stage}): flow {flow}, grounding {grounding}")]
+    NonFinite {
+        /// Optimiser step.
+        step: u64,
+        /// Stage name.
+        stage: String,
+        /// Flow loss.
+        flow: f64,
+        /// Grounding loss.
+        grounding: f64,
+    },
+    /// libtorch reported an error.
+    #[error("libtorch: {0}")]
+    Torch(#[from] tch::TchError),
+    /// File-system error.
+    #[error("cannot access {path}")]
+    Io {
+        /// Path involved.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Result with [`LearnError`].
+pub type Result<T> = std::result::Result<T, LearnError>;

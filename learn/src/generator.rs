@@ -1,0 +1,190 @@
+//! [`Generator`]: a model with its normaliser and config on a device, made
+//! fresh from a [`RunConfig`] or loaded from a checkpoint; samples candidate
+//! trajectories in the dataset's units.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use tch::{Device, Tensor, nn};
+
+use crate::config::RunConfig;
+use crate::data::{Normaliser, TensorCache, condition_input};
+use crate::error::{LearnError, Result};
+use crate::model::FlowModel;
+use crate::train::checkpoint::{self, Checkpoint};
+
+/// A model ready to train or sample.
+#[derive(Debug)]
+pub struct Generator {
+    /// Its configuration.
+    pub config: RunConfig,
+    /// Its variables.
+    pub vs: nn::VarStore,
+    /// The network.
+    pub model: FlowModel,
+    /// Trajectory normalisation.
+    pub norm: Normaliser,
+}
+
+/// 64-bit mix of a seed and a counter (SplitMix64 finaliser), for the
+/// per-step and per-chunk libtorch seeds.
+pub fn mix(seed: u64, k: u64) -> u64 {
+    let mut z = seed
+        ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0x632B_E59B_D9B4_E019);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// libtorch's generator is process-global: initialisation holds this lock
+/// between seeding and drawing, so concurrent threads cannot interleave.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs `f` with libtorch's generators (CPU and CUDA) seeded from
+/// `(seed, k)`, holding the process-wide lock on them.
+pub fn with_torch_seed<T>(seed: u64, k: u64, f: impl FnOnce() -> T) -> T {
+    let _guard = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
+    tch::manual_seed((mix(seed, k) >> 1) as i64);
+    f()
+}
+
+/// The random draws of one training step or sampling chunk, from a ChaCha8
+/// stream keyed by `(seed, k)`: drawn on the CPU in Rust, so they are the same
+/// on every device and for any thread count.
+#[derive(Debug)]
+pub struct Draws(rand_chacha::ChaCha8Rng);
+
+impl Draws {
+    /// The stream of `(seed, k)`.
+    pub fn new(seed: u64, k: u64) -> Draws {
+        Draws(rand::SeedableRng::seed_from_u64(mix(seed, k)))
+    }
+
+    /// Standard-normal values of `shape` on `device`.
+    pub fn normal(&mut self, shape: &[i64], device: Device) -> Tensor {
+        use rand::Rng as _;
+        let n: i64 = shape.iter().product();
+        let v: Vec<f32> = (0..n)
+            .map(|_| self.0.sample::<f32, _>(rand_distr::StandardNormal))
+            .collect();
+        Tensor::from_slice(&v).reshape(shape).to_device(device)
+    }
+
+    /// Uniform values in `[0, 1)` of `shape` on `device`.
+    pub fn uniform(&mut self, shape: &[i64], device: Device) -> Tensor {
+        use rand::Rng as _;
+        let n: i64 = shape.iter().product();
+        let v: Vec<f32> = (0..n).map(|_| self.0.random::<f32>()).collect();
+        Tensor::from_slice(&v).reshape(shape).to_device(device)
+    }
+}
+
+impl Generator {
+    /// A freshly initialised model (initialisation seeded by the config's
+    /// seed) with normalisation statistics `norm`.
+    pub fn new(config: RunConfig, norm: Normaliser, device: Device) -> Generator {
+        let vs = nn::VarStore::new(device);
+        let model = with_torch_seed(config.train.seed, u64::MAX, || {
+            FlowModel::new(vs.root() / "model", &config.model)
+        });
+        Generator {
+            config,
+            vs,
+            model,
+            norm,
+        }
+    }
+
+    /// The model's variables by name (sorted), without the `model.` prefix.
+    pub fn vars(&self) -> BTreeMap<String, Tensor> {
+        self.vs
+            .variables()
+            .into_iter()
+            .map(|(k, v)| (k.strip_prefix("model.").unwrap_or(&k).to_owned(), v))
+            .collect()
+    }
+
+    /// Copies checkpoint weights into the model (every variable must match
+    /// in name and shape).
+    pub fn load_weights(&mut self, ck: &Checkpoint, path: &Path) -> Result<()> {
+        let vars = self.vars();
+        let bad = |reason: String| LearnError::Checkpoint {
+            path: path.to_owned(),
+            reason,
+        };
+        if let Some(extra) = ck.model.keys().find(|k| !vars.contains_key(*k)) {
+            return Err(bad(format!("variable {extra} is not in the model")));
+        }
+        let _guard = tch::no_grad_guard();
+        for (name, mut v) in vars {
+            let src = ck
+                .model
+                .get(&name)
+                .ok_or_else(|| bad(format!("variable {name} missing")))?;
+            if src.size() != v.size() {
+                return Err(bad(format!(
+                    "{name}: shape {:?}, model has {:?}",
+                    src.size(),
+                    v.size()
+                )));
+            }
+            v.copy_(&src.to_device(v.device()));
+        }
+        Ok(())
+    }
+
+    /// Loads the latest checkpoint of a run directory (or a checkpoint file).
+    pub fn load(run_or_file: &Path, device: Device) -> Result<(Generator, Checkpoint)> {
+        let path = if run_or_file.is_dir() {
+            checkpoint::latest(&run_or_file.join("checkpoints")).ok_or_else(|| LearnError::Run {
+                path: run_or_file.to_owned(),
+                reason: "no checkpoint in checkpoints/".into(),
+            })?
+        } else {
+            run_or_file.to_owned()
+        };
+        let ck = checkpoint::load(&path)?;
+        let norm = Normaliser::from_tensor(&ck.norm, ck.config.data.norm_scale);
+        let mut g = Generator::new(ck.config.clone(), norm, device);
+        g.load_weights(&ck, &path)?;
+        Ok((g, ck))
+    }
+
+    /// `k` candidate trajectories for record row `row` of `cache` with the
+    /// initial state `ego` `[e]`, in the dataset's units, `[k, T, D]`.
+    /// Candidates come in chunks of `sample_batch`; chunk `j` integrates the
+    /// noise of [`Draws`] `(seed, j)` as a full chunk (a last partial chunk is
+    /// computed whole and cut), so the first `k'` candidates of a call with
+    /// `k > k'` equal those of a call with `k'` (nested prefixes), bitwise.
+    pub fn sample(
+        &self,
+        cache: &TensorCache,
+        row: i64,
+        ego: &Tensor,
+        k: i64,
+        seed: u64,
+        steps: i64,
+    ) -> Tensor {
+        let device = self.vs.device();
+        let (t, d) = self.model.shape();
+        let batch = self.config.train.sample_batch.max(1);
+        let rows = Tensor::from_slice(&[row]);
+        let one = condition_input(cache, &rows, &ego.reshape([1, -1]), device);
+        let mut out = Vec::new();
+        let mut done = 0;
+        let mut chunk = 0u64;
+        while done < k {
+            let n = batch.min(k - done);
+            let x0 = Draws::new(seed, chunk).normal(&[batch, t, d], device);
+            let x = self
+                .model
+                .sample(&one.repeat_each(batch), &x0, steps)
+                .narrow(0, 0, n);
+            out.push(self.norm.denormalise(&x).to_device(Device::Cpu));
+            done += n;
+            chunk += 1;
+        }
+        Tensor::cat(&out, 0)
+    }
+}

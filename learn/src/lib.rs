@@ -1,0 +1,31 @@
+//! `vtla-learn`: the Vision-TL-Action model, its baselines, training and
+//! sampling, on libtorch (through `tch`).
+//!
+//! Data flow: datagen episodes (`vtla::episode::Dataset`) are decoded once
+//! into a [`data::TensorCache`]; [`train::train`] fits a
+//! [`model::FlowModel`] (configured by [`config::RunConfig`]) and writes
+//! checkpoints (safetensors + JSON config header) into a run directory;
+//! [`Generator`] loads a checkpoint and samples candidate trajectories.
+//!
+//! Principal types: [`config::RunConfig`], [`model::FlowModel`],
+//! [`data::TensorCache`], [`Generator`], [`train::TrainOptions`].
+//!
+//! Only this crate links libtorch: the core library and `vtla-datagen`
+//! build without it.
+
+pub mod config;
+pub mod data;
+mod device;
+mod error;
+mod generator;
+pub mod model;
+pub mod plot;
+pub mod tensor_io;
+pub mod train;
+
+pub use device::DeviceChoice;
+pub use error::{LearnError, Result};
+pub use generator::{Draws, Generator, mix, with_torch_seed};
+
+/// Git revision this crate was built from (`unknown` outside a checkout).
+pub const GIT_REVISION: &str = env!("VTLA_GIT_REVISION");

@@ -1,0 +1,99 @@
+//! [`Adam`]: Adam with its state in plain named tensors, so checkpoints hold
+//! the moments and a resumed run continues bit for bit (tch's optimiser does
+//! not expose its state). The update is PyTorch's `torch.optim.Adam`
+//! (no weight decay, no amsgrad): `m <- b1 m + (1-b1) g`,
+//! `v <- b2 v + (1-b2) g^2`, `p <- p - lr/(1-b1^k) * m / (sqrt(v)/sqrt(1-b2^k) + eps)`.
+
+use std::collections::BTreeMap;
+
+use tch::Tensor;
+
+/// Per-parameter Adam state.
+#[derive(Debug)]
+pub struct AdamState {
+    /// First moment.
+    pub m: Tensor,
+    /// Second moment.
+    pub v: Tensor,
+    /// Updates applied so far.
+    pub step: u64,
+}
+
+/// Adam over named parameters.
+#[derive(Debug)]
+pub struct Adam {
+    /// `(b1, b2)`.
+    pub betas: [f64; 2],
+    /// Epsilon.
+    pub eps: f64,
+    /// State by parameter name.
+    pub state: BTreeMap<String, AdamState>,
+}
+
+impl Adam {
+    /// Fresh state (moments created on first update).
+    pub fn new(betas: [f64; 2], eps: f64) -> Adam {
+        Adam {
+            betas,
+            eps,
+            state: BTreeMap::new(),
+        }
+    }
+
+    /// Global L2 norm of the gradients of `params`.
+    pub fn grad_norm(params: &[(String, Tensor)]) -> f64 {
+        let mut total = 0.0;
+        for (_, p) in params {
+            let g = p.grad();
+            if g.defined() {
+                total += g.square().sum(tch::Kind::Double).double_value(&[]);
+            }
+        }
+        total.sqrt()
+    }
+
+    /// One update of every parameter in `params` that has a gradient, after
+    /// scaling all gradients by `clip / norm` when their norm exceeds `clip`
+    /// (`clip` 0: no clipping). Gradients are zeroed afterwards.
+    pub fn step(&mut self, params: &[(String, Tensor)], lr: f64, clip: f64) {
+        let _guard = tch::no_grad_guard();
+        let scale = if clip > 0.0 {
+            let n = Self::grad_norm(params);
+            if n > clip { clip / (n + 1e-6) } else { 1.0 }
+        } else {
+            1.0
+        };
+        let [b1, b2] = self.betas;
+        for (name, p) in params {
+            let g = p.grad();
+            if !g.defined() {
+                continue;
+            }
+            let g = if scale != 1.0 {
+                &g * scale
+            } else {
+                g.shallow_clone()
+            };
+            let st = self.state.entry(name.clone()).or_insert_with(|| AdamState {
+                m: p.zeros_like(),
+                v: p.zeros_like(),
+                step: 0,
+            });
+            st.step += 1;
+            let k = st.step as i32;
+            let _ = st.m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
+            let _ = st.v.g_mul_scalar_(b2).g_add_(&(&g * &g * (1.0 - b2)));
+            let bc1 = 1.0 - b1.powi(k);
+            let bc2 = 1.0 - b2.powi(k);
+            let denom = st.v.sqrt() / bc2.sqrt() + self.eps;
+            let mut p = p.shallow_clone();
+            let _ = p.g_sub_(&(&st.m / denom * (lr / bc1)));
+        }
+        for (_, p) in params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+    }
+}

@@ -1,0 +1,6 @@
+//! Integration tests of the learning crate (one test binary).
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+mod fixture;
+mod model;
+mod training;

@@ -1,0 +1,403 @@
+//! Training end to end on generated episodes: overfitting 16 records,
+//! bitwise resume, checkpoint round trips (Rust and PyTorch), the run
+//! directory's contract and the command line.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use tch::{Device, Kind, Tensor};
+use vtla::episode::{Dataset, Domain};
+use vtla::eval::PandaScorer;
+use vtla_learn::Generator;
+use vtla_learn::config::ModelKind;
+use vtla_learn::data::TensorCache;
+use vtla_learn::train::{self, TrainOptions, cache_spec};
+
+use crate::fixture;
+
+fn opts(
+    data: &Path,
+    out: &Path,
+    cfg: vtla_learn::config::RunConfig,
+    stop: Option<u64>,
+) -> TrainOptions {
+    TrainOptions {
+        data: data.to_owned(),
+        out: out.to_owned(),
+        config: cfg,
+        device: Device::Cpu,
+        stop_after: stop,
+    }
+}
+
+fn weights(run: &Path) -> Vec<(String, Vec<f32>)> {
+    let (g, _) = Generator::load(run, Device::Cpu).unwrap();
+    g.vars()
+        .into_iter()
+        .map(|(k, v)| (k, Vec::<f32>::try_from(&v.flatten(0, -1)).unwrap()))
+        .collect()
+}
+
+fn metrics(run: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// Successes among `k` candidates per record (first demo's start state), scored by the core scorer.
+fn successes(g: &Generator, cache: &TensorCache, ds: &Dataset, k: i64) -> (usize, usize) {
+    let scorer = PandaScorer::new().unwrap();
+    let (mut ok, mut n) = (0, 0);
+    for row in 0..cache.records.len() as i64 {
+        let ep = ds.record(cache.records[row as usize]).unwrap();
+        let demo = Vec::<i64>::try_from(&cache.demo_record)
+            .unwrap()
+            .iter()
+            .position(|&r| r == row)
+            .unwrap();
+        let ego = cache.ego.get(demo as i64);
+        let x = g.sample(cache, row, &ego, k, 1007, 20);
+        let q0: Vec<f64> = Vec::<f64>::try_from(&ego.to_kind(Kind::Double)).unwrap();
+        for c in 0..k {
+            let rows =
+                Vec::<f64>::try_from(&x.get(c).to_kind(Kind::Double).flatten(0, -1)).unwrap();
+            let mut q = vec![std::array::from_fn::<f64, 7, _>(|j| q0[j])];
+            q.extend(
+                rows.chunks(14)
+                    .map(|r| std::array::from_fn::<f64, 7, _>(|j| r[j])),
+            );
+            let rho = scorer.robustness(&ep.record.formula_json, &ep.record.aps, &q);
+            ok += usize::from(rho > 0.0);
+            n += 1;
+        }
+    }
+    (ok, n)
+}
+
+#[test]
+fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
+    let data = fixture::panda();
+    let (_tmp, run) = fixture::run_dir();
+    let mut cfg = fixture::tiny(Domain::Panda, ModelKind::Vtla, 1500);
+    // Train on every record (overfitting): the validation split is also trained on.
+    cfg.train.batch_size = 16;
+    cfg.train.lr = 4e-3;
+    cfg.train.lr_min = 4e-4;
+    cfg.model.d_model = 64;
+    cfg.model.unet_base = 32;
+    let ds = Dataset::open(data).unwrap();
+    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let untrained = {
+        let norm = vtla_learn::data::Normaliser::fit(&cache.traj, cfg.data.norm_scale, false);
+        let g = Generator::new(cfg.clone(), norm, Device::Cpu);
+        successes(&g, &cache, &ds, 8)
+    };
+    let mut all_train = cache;
+    all_train
+        .splits
+        .iter_mut()
+        .for_each(|s| *s = "train".into());
+    let summary = train_on(&all_train, data, &run, cfg);
+    let m = metrics(&run);
+    let flows: Vec<f64> = m
+        .iter()
+        .filter_map(|v| v.get("flow_loss").and_then(|x| x.as_f64()))
+        .collect();
+    let first: f64 = flows[..10].iter().sum::<f64>() / 10.0;
+    let last: f64 = flows[flows.len() - 10..].iter().sum::<f64>() / 10.0;
+    let (g, _) = Generator::load(&summary, Device::Cpu).unwrap();
+    let trained = successes(&g, &all_train, &ds, 8);
+    println!(
+        "flow loss {first:.4} -> {last:.4} ({:.1}x); satisfied samples: untrained {}/{}, trained {}/{}",
+        first / last,
+        untrained.0,
+        untrained.1,
+        trained.0,
+        trained.1
+    );
+    assert!(
+        first / last >= 10.0,
+        "flow loss fell only {:.2}x",
+        first / last
+    );
+    assert!(
+        trained.0 >= untrained.0 + 10 && trained.0 >= 3 * untrained.0.max(1),
+        "trained {} vs untrained {} satisfied samples",
+        trained.0,
+        untrained.0
+    );
+}
+
+/// Trains on an already-built cache (so a test can relabel splits); returns the run dir.
+fn train_on(
+    cache: &TensorCache,
+    data: &Path,
+    run: &Path,
+    cfg: vtla_learn::config::RunConfig,
+) -> PathBuf {
+    let o = opts(data, run, cfg, None);
+    train::train_with_cache(&o, cache, &mut |_| {}).unwrap();
+    run.to_owned()
+}
+
+#[test]
+fn a_resumed_run_reaches_the_weights_of_an_uninterrupted_one_bitwise() {
+    let data = fixture::panda();
+    let cfg = fixture::tiny(Domain::Panda, ModelKind::Vtla, 12);
+    let (_a, whole) = fixture::run_dir();
+    let (_b, parts) = fixture::run_dir();
+    train::train(&opts(data, &whole, cfg.clone(), None), &mut |_| {}).unwrap();
+    let s = train::train(&opts(data, &parts, cfg.clone(), Some(5)), &mut |_| {}).unwrap();
+    assert_eq!(s.step, 5);
+    let s = train::train(&opts(data, &parts, cfg, None), &mut |_| {}).unwrap();
+    assert_eq!(s.step, 12);
+    let (w1, w2) = (weights(&whole), weights(&parts));
+    assert_eq!(w1.len(), w2.len());
+    for ((n1, a), (n2, b)) in w1.iter().zip(&w2) {
+        assert_eq!(n1, n2);
+        assert!(
+            a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{n1} differs after resume"
+        );
+    }
+    // metrics.jsonl holds each step once.
+    let steps: Vec<u64> = metrics(&parts)
+        .iter()
+        .filter(|v| v.get("flow_loss").is_some())
+        .map(|v| v["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, (1..=12).collect::<Vec<_>>());
+}
+
+#[test]
+fn checkpoints_round_trip_in_rust_and_open_in_pytorch() {
+    let data = fixture::panda();
+    let (_t, run) = fixture::run_dir();
+    let cfg = fixture::tiny(Domain::Panda, ModelKind::Fusion, 3);
+    let s = train::train(&opts(data, &run, cfg.clone(), None), &mut |_| {}).unwrap();
+    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let ego = cache.ego.get(0);
+    let (g1, _) = Generator::load(&run, Device::Cpu).unwrap();
+    let (g2, ck) = Generator::load(&s.checkpoint, Device::Cpu).unwrap();
+    assert_eq!(ck.config, cfg);
+    let a = g1.sample(&cache, 0, &ego, 4, 7, 5);
+    let b = g2.sample(&cache, 0, &ego, 4, 7, 5);
+    assert_eq!(a.size(), vec![4, 64, 14]);
+    assert!(a.equal(&b));
+    // Nested prefixes: the first 2 of 4 candidates equal a request for 2 (same batch size).
+    let c = g1.sample(&cache, 0, &ego, 2, 7, 5);
+    assert!(c.equal(&a.narrow(0, 0, 2)));
+
+    // PyTorch reads the file and its config header.
+    let py = workspace().join(".libtorch/venv/bin/python");
+    assert!(
+        py.exists(),
+        "{} missing: run tools/install-libtorch",
+        py.display()
+    );
+    let script = r#"
+import json, sys
+from safetensors import safe_open
+from safetensors.torch import load_file
+path = sys.argv[1]
+t = load_file(path)
+with safe_open(path, "pt") as f:
+    meta = f.metadata()
+cfg = json.loads(meta["config"])
+w = t["model.unet.final_conv.weight"]
+print(json.dumps({"kind": cfg["model"]["kind"], "step": int(meta["step"]), "shape": list(w.shape),
+                  "sum": float(w.double().sum()), "n": len(t)}))
+"#;
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .arg(&s.checkpoint)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["kind"], "fusion");
+    assert_eq!(v["step"], 3);
+    let w = &g1.vars()["unet.final_conv.weight"];
+    assert_eq!(v["shape"], serde_json::json!(w.size()));
+    let sum = w.to_kind(Kind::Double).sum(None).double_value(&[]);
+    assert!((v["sum"].as_f64().unwrap() - sum).abs() < 1e-9);
+    assert_eq!(
+        v["n"].as_u64().unwrap() as usize,
+        ck.model.len() + 2 * ck.adam.len() + 1
+    );
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_owned()
+}
+
+fn vtla_train() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vtla-train"))
+}
+
+#[test]
+fn the_command_line_trains_samples_and_refuses_a_foreign_run() {
+    let data = fixture::antmaze();
+    let (tmp, run) = fixture::run_dir();
+    let cfg = tmp.path().join("tiny.toml");
+    std::fs::write(
+        &cfg,
+        "[model]\nd_model = 32\ngcn_width = 32\nd_obj = 8\ngrid = 4\ncnn_channels = [8]\nunet_base = 16\nunet_mults = [1, 2]\n\
+         [train]\nbatch_size = 4\nsample_steps = 4\nthreads = 2\n[[train.stages]]\nname = \"main\"\nsteps = 3\ngrounding_weight = 0.002\ncondition_time_only = false\n",
+    )
+    .unwrap();
+    let ok = vtla_train()
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--device",
+            "cpu",
+        ])
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        resolved.contains("dataset_id")
+            && resolved.contains("git_revision")
+            && resolved.contains("domain = \"antmaze\"")
+    );
+    // Same command again: resumes, nothing left to do.
+    let again = vtla_train()
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--device",
+            "cpu",
+        ])
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("3 of 3 steps"));
+    // Another config into the same run: refused, naming the run.
+    let other = vtla_train()
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--device",
+            "cpu",
+            "--seed",
+            "9",
+        ])
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(!other.status.success());
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        err.contains("another config") && err.contains("seed = 9"),
+        "{err}"
+    );
+    // Sampling writes K candidates of [x, y, 8 actions] over 512 steps.
+    let ds = Dataset::open(data).unwrap();
+    let record = ds.entries()[0].record.to_string();
+    let out = vtla_train()
+        .args([
+            "sample",
+            "--run",
+            run.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+            "--record",
+            &record,
+        ])
+        .args(["--k", "3", "--device", "cpu"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = v["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 3);
+    assert_eq!(c[0].as_array().unwrap().len(), 512);
+    assert_eq!(c[0][0].as_array().unwrap().len(), 10);
+    // A non-finite loss stops the run and names the step.
+    let (_t2, run2) = fixture::run_dir();
+    let hot = tmp.path().join("hot.toml");
+    std::fs::write(
+        &hot,
+        std::fs::read_to_string(&cfg).unwrap().replace(
+            "[train]\n",
+            "[train]\nlr = 1e30\nlr_min = 1e30\ngrad_clip = 0.0\n",
+        ),
+    )
+    .unwrap();
+    let nan = vtla_train()
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            run2.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--device",
+            "cpu",
+        ])
+        .arg("--config")
+        .arg(&hot)
+        .output()
+        .unwrap();
+    assert!(!nan.status.success());
+    let err = String::from_utf8_lossy(&nan.stderr);
+    assert!(err.contains("non-finite loss at step"), "{err}");
+    // A bad value is refused with its key and range.
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "[train]\nlr = nan\n").unwrap();
+    let out = vtla_train()
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            tmp.path().join("r3").to_str().unwrap(),
+            "--config",
+            bad.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("train.lr = NaN"));
+    assert!(!tmp.path().join("r3").exists());
+    // --help describes the binary.
+    let help = vtla_train().arg("--help").output().unwrap();
+    assert!(String::from_utf8_lossy(&help.stdout).contains("Train Vision-TL-Action models"));
+    let _ = Tensor::zeros([1], (Kind::Float, Device::Cpu));
+}
