@@ -15,7 +15,7 @@ use crate::stl::{ApTable, Formula};
 
 /// Version of the episode format (the `vtla.*` JSON schemas, topics and
 /// index layout). Bumped on any incompatible change.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// MCAP profile string of episode files.
 pub const PROFILE: &str = "vtla-episodes";
@@ -288,8 +288,9 @@ pub struct DemoMsg {
     pub demo: u32,
     /// Exact robustness of the formula at t = 0 (> 0).
     pub robustness: f64,
-    /// Arrays: Panda `q` [65, 7], `u` [64, 7]; AntMaze `observations` [513, 29],
-    /// `actions` [512, 8], `xy` [512, 2].
+    /// Arrays: Panda `q` [65, 7], `u` [64, 7], `ee` [65, 3] (flange position),
+    /// `hand_axis` [65, 3] (unit vector flange -> link7); AntMaze
+    /// `observations` [513, 29], `actions` [512, 8], `xy` [512, 2].
     pub arrays: BTreeMap<String, NdArray>,
     /// Scalars: Panda `clearance`; AntMaze `final_distance`.
     pub scalars: BTreeMap<String, f64>,
@@ -299,53 +300,79 @@ pub struct DemoMsg {
 
 /// `vtla.Robustness` (topic [`TOPIC_ROBUSTNESS`]): exact robustness of the
 /// formula at step `t` of demonstration 0, stamped at that step's time.
+///
+/// JSON has no infinity and a Foxglove-family plot draws only numbers, so an
+/// infinite value (an empty `F`/`U`/`G` window near the horizon) is carried
+/// as a finite stand-in in `rho` plus the flag `inf`: the stand-in is the
+/// largest finite `|rho|` of the same trace with the infinity's sign (`0`
+/// when no step is finite), so the plot keeps its scale.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobustnessMsg {
     /// Record index.
     pub index: u64,
     /// Step.
     pub t: u32,
-    /// `rho(tau, t)` when finite; `null` when infinite (see `inf`).
-    pub rho: Option<f64>,
-    /// `+1` / `-1` when `rho` is `+inf` / `-inf` (empty windows near the
-    /// horizon), else `0`.
+    /// `rho(tau, t)` when finite (`inf == 0`); the plotted stand-in otherwise.
+    pub rho: f64,
+    /// `+1` / `-1` when the value is `+inf` / `-inf`, else `0`.
     pub inf: i8,
 }
 
 impl RobustnessMsg {
-    /// A message for `rho` at step `t` of record `index`.
-    pub fn new(index: u64, t: u32, rho: f64) -> RobustnessMsg {
-        let inf = if rho.is_infinite() {
-            rho.signum() as i8
-        } else {
-            0
-        };
-        RobustnessMsg {
-            index,
-            t,
-            rho: rho.is_finite().then_some(rho),
-            inf,
-        }
+    /// The messages of a whole robustness trace `rhos` (step `t` = position)
+    /// of record `index`, infinities replaced by the trace's stand-in.
+    pub fn trace(index: u64, rhos: &[f64]) -> Vec<RobustnessMsg> {
+        let bound = rhos
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        rhos.iter()
+            .enumerate()
+            .map(|(t, &rho)| {
+                let inf = if rho.is_infinite() {
+                    rho.signum() as i8
+                } else {
+                    0
+                };
+                RobustnessMsg {
+                    index,
+                    t: t as u32,
+                    rho: if inf == 0 {
+                        rho
+                    } else {
+                        f64::from(inf) * bound
+                    },
+                    inf,
+                }
+            })
+            .collect()
     }
 
-    /// The value (`+-inf` restored; NaN never occurs).
+    /// The value (`+-inf` restored from `inf`; NaN never occurs).
     pub fn value(&self) -> f64 {
-        match (self.rho, self.inf) {
-            (Some(v), _) => v,
-            (None, i) if i < 0 => f64::NEG_INFINITY,
-            (None, _) => f64::INFINITY,
+        match self.inf {
+            0 => self.rho,
+            i if i < 0 => f64::NEG_INFINITY,
+            _ => f64::INFINITY,
         }
     }
 }
 
-/// JSON schema (draft 2020-12) text of `vtla.Record` v1.
-pub const RECORD_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Record/1","title":"vtla.Record","type":"object","required":["format_version","domain","index","seed","start_ns","end_ns","family","family_code","formula","formula_json","formula_id","split","objects","aps","graph","palettes","views","tokens","demos","extra"],"properties":{"format_version":{"const":1},"domain":{"enum":["panda","antmaze"]},"index":{"type":"integer"},"seed":{"type":"integer"},"start_ns":{"type":"integer"},"end_ns":{"type":"integer"},"family":{"type":"string"},"family_code":{"type":"integer"},"formula":{"type":"string"},"formula_json":{"type":"object"},"formula_id":{"type":"string"},"split":{"enum":["train","val"]},"objects":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"role":{"type":"string"},"shape":{"type":"string"},"centre":{"type":"array","items":{"type":"number"}},"size":{"type":"number"}}}},"aps":{"type":"object"},"graph":{"type":"object","properties":{"features":{"type":"array"},"edges":{"type":"array"},"object_nodes":{"type":"array"}}},"palettes":{"type":"object"},"views":{"type":"array"},"tokens":{"type":"array"},"demos":{"type":"integer"},"extra":{"type":"object"}}}"#;
+/// JSON schema (draft 2020-12) text of `vtla.Record` v2.
+///
+/// The three `vtla.*` schemas follow what Foxglove-family viewers accept:
+/// one plain `type` per field (`integer`, `number`, `string`, `object`,
+/// `array` with `items`), no `const`, no `enum`, no type lists. Fields that
+/// may be `null` (`views[].calibration`, `views[].raster_rect`,
+/// `tokens[].per_view`) are left out of `properties` rather than typed with a
+/// list.
+pub const RECORD_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Record/2","title":"vtla.Record","type":"object","properties":{"format_version":{"type":"integer"},"domain":{"type":"string"},"index":{"type":"integer"},"seed":{"type":"integer"},"start_ns":{"type":"integer"},"end_ns":{"type":"integer"},"family":{"type":"string"},"family_code":{"type":"integer"},"formula":{"type":"string"},"formula_json":{"type":"object"},"formula_id":{"type":"string"},"split":{"type":"string"},"objects":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"role":{"type":"string"},"shape":{"type":"string"},"centre":{"type":"array","items":{"type":"number"}},"size":{"type":"number"}}}},"aps":{"type":"object","additionalProperties":{"type":"object","properties":{"ap_type":{"type":"string"}}}},"graph":{"type":"object","properties":{"features":{"type":"array","items":{"type":"array","items":{"type":"number"}}},"edges":{"type":"array","items":{"type":"array","items":{"type":"integer"}}},"object_nodes":{"type":"array","items":{"type":"array","items":{"type":"integer"}}}}},"palettes":{"type":"object","additionalProperties":{"type":"object","additionalProperties":{"type":"array","items":{"type":"integer"}}}},"views":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"images":{"type":"object","additionalProperties":{"type":"string"}}}}},"tokens":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"grid":{"type":"integer"},"view_major":{"type":"array","items":{"type":"integer"}}}}},"demos":{"type":"integer"},"extra":{"type":"object"}},"required":["format_version","domain","index","seed","start_ns","end_ns","family","family_code","formula","formula_json","formula_id","split","objects","aps","graph","palettes","views","tokens","demos","extra"]}"#;
 
-/// JSON schema text of `vtla.Demonstration` v1.
-pub const DEMO_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Demonstration/1","title":"vtla.Demonstration","type":"object","required":["format_version","index","demo","robustness","arrays","scalars","route"],"properties":{"format_version":{"const":1},"index":{"type":"integer"},"demo":{"type":"integer"},"robustness":{"type":"number"},"arrays":{"type":"object","additionalProperties":{"type":"object","required":["shape","dtype","data"],"properties":{"shape":{"type":"array","items":{"type":"integer"}},"dtype":{"const":"<f8"},"data":{"type":"string","contentEncoding":"base64"}}}},"scalars":{"type":"object","additionalProperties":{"type":"number"}},"route":{"type":"array"}}}"#;
+/// JSON schema text of `vtla.Demonstration` v2 (rules as [`RECORD_SCHEMA`]).
+pub const DEMO_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Demonstration/2","title":"vtla.Demonstration","type":"object","properties":{"format_version":{"type":"integer"},"index":{"type":"integer"},"demo":{"type":"integer"},"robustness":{"type":"number"},"arrays":{"type":"object","additionalProperties":{"type":"object","properties":{"shape":{"type":"array","items":{"type":"integer"}},"dtype":{"type":"string"},"data":{"type":"string"}},"required":["shape","dtype","data"]}},"scalars":{"type":"object","additionalProperties":{"type":"number"}},"route":{"type":"array","items":{"type":"array","items":{"type":"integer"}}}},"required":["format_version","index","demo","robustness","arrays","scalars","route"]}"#;
 
-/// JSON schema text of `vtla.Robustness` v1.
-pub const ROBUSTNESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Robustness/1","title":"vtla.Robustness","type":"object","required":["index","t","rho","inf"],"properties":{"index":{"type":"integer"},"t":{"type":"integer"},"rho":{"type":["number","null"]},"inf":{"enum":[-1,0,1]}}}"#;
+/// JSON schema text of `vtla.Robustness` v2 (rules as [`RECORD_SCHEMA`]).
+pub const ROBUSTNESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Robustness/2","title":"vtla.Robustness","type":"object","properties":{"index":{"type":"integer"},"t":{"type":"integer"},"rho":{"type":"number"},"inf":{"type":"integer"}},"required":["index","t","rho","inf"]}"#;
 
 /// One record's entry in a dataset index.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -4,7 +4,7 @@
 //! path (and offset), never a panic.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use vtla::episode::{Dataset, EpisodeError, EpisodeReader, NdArray, split_of};
+use vtla::episode::{Dataset, EpisodeError, EpisodeReader, FORMAT_VERSION, NdArray, split_of};
 
 #[test]
 fn arrays_round_trip_bit_exact_and_reject_bad_shapes() {
@@ -107,12 +107,16 @@ fn bad_inputs_name_the_path_and_offset() {
         Dataset::open(dir.path()),
         Err(EpisodeError::Version { found: 99, .. })
     ));
-    std::fs::write(dir.path().join("index.json"), idx(1, "../a.mcap")).unwrap();
+    std::fs::write(
+        dir.path().join("index.json"),
+        idx(FORMAT_VERSION, "../a.mcap"),
+    )
+    .unwrap();
     assert!(matches!(
         Dataset::open(dir.path()),
         Err(EpisodeError::Index { .. })
     ));
-    std::fs::write(dir.path().join("index.json"), idx(1, "a.mcap")).unwrap();
+    std::fs::write(dir.path().join("index.json"), idx(FORMAT_VERSION, "a.mcap")).unwrap();
     let ds = Dataset::open(dir.path()).unwrap();
     assert_eq!(ds.len(), 1);
     let e = ds.get(0).unwrap_err();

@@ -82,7 +82,10 @@ impl Default for AntSettings {
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
 /// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-pub const GENERATOR_REVISION: u32 = 3;
+/// Revision 4: episode format 2 (viewer-safe JSON schemas, finite plotted
+/// robustness with an `inf` flag, Panda demonstrations store `ee` and
+/// `hand_axis`).
+pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

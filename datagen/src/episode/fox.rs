@@ -267,14 +267,9 @@ pub fn write_robustness(
     let Ok(trace) = m.trace_from_columns(columns) else {
         return Ok(());
     };
-    for (t, rho) in m.robustness_trace(&trace).into_iter().enumerate() {
-        let ns = t0 + t as u64 * super::STEP_NS;
-        w.json(
-            TOPIC_ROBUSTNESS,
-            "robustness",
-            ns,
-            &RobustnessMsg::new(index, t as u32, rho),
-        )?;
+    for msg in RobustnessMsg::trace(index, &m.robustness_trace(&trace)) {
+        let ns = t0 + u64::from(msg.t) * super::STEP_NS;
+        w.json(TOPIC_ROBUSTNESS, "robustness", ns, &msg)?;
     }
     Ok(())
 }

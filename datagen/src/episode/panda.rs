@@ -122,6 +122,24 @@ impl PandaEpisodes {
         Ok((f, l7, frames))
     }
 
+    /// Per step of `qs`: the world-frame flange (`panda_link8` origin) and the
+    /// hand axis `u = (link7 - flange) / ||link7 - flange||`, the two vectors
+    /// the predicates read ([`PandaGoal`], [`panda_obstacle`]); stored so that a
+    /// reader re-scores a demonstration without forward kinematics.
+    #[allow(clippy::type_complexity)]
+    fn ee_hand_axis(&self, qs: &[[f64; 7]]) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+        let mut ee = Vec::with_capacity(qs.len());
+        let mut axis = Vec::with_capacity(qs.len());
+        for q in qs {
+            let (f, l7, _) = self.flange_link7(q)?;
+            let d = l7 - f;
+            let u = d / d.norm();
+            ee.push([f.x, f.y, f.z]);
+            axis.push([u.x, u.y, u.z]);
+        }
+        Ok((ee, axis))
+    }
+
     /// Writes record `rec` of a dataset with `seed` into its time window.
     pub fn write_record(
         &mut self,
@@ -227,6 +245,7 @@ impl PandaEpisodes {
         };
         fox::write_record_header(w, t0, &record)?;
         for (k, d) in rec.demos.iter().enumerate() {
+            let (ee, hand_axis) = self.ee_hand_axis(&d.q)?;
             let msg = DemoMsg {
                 format_version: FORMAT_VERSION,
                 index: rec.index,
@@ -235,6 +254,8 @@ impl PandaEpisodes {
                 arrays: BTreeMap::from([
                     ("q".to_owned(), NdArray::from_rows(&d.q)),
                     ("u".to_owned(), NdArray::from_rows(&d.u)),
+                    ("ee".to_owned(), NdArray::from_rows(&ee)),
+                    ("hand_axis".to_owned(), NdArray::from_rows(&hand_axis)),
                 ]),
                 scalars: BTreeMap::from([("clearance".to_owned(), d.clearance)]),
                 route: Vec::new(),

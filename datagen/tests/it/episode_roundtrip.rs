@@ -13,7 +13,7 @@ use vtla_datagen::episode::{self, DatasetConfig, PaletteChoice, Shard, panda_aps
 use vtla_datagen::panda::{self, PandaSolver, Skeleton};
 use vtla_datagen::render::{PandaRenderConfig, PandaRenderer, TableScene};
 
-fn fast_panda(records: u64) -> DatasetConfig {
+pub(crate) fn fast_panda(records: u64) -> DatasetConfig {
     let mut cfg = DatasetConfig {
         records,
         seed: 3,
@@ -27,7 +27,7 @@ fn fast_panda(records: u64) -> DatasetConfig {
     cfg
 }
 
-fn make(dir: &Path, cfg: &DatasetConfig, jobs: usize) {
+pub(crate) fn make(dir: &Path, cfg: &DatasetConfig, jobs: usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()

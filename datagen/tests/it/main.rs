@@ -15,6 +15,7 @@ mod antmaze_tasks;
 mod dataset_resume;
 mod episode_python;
 mod episode_roundtrip;
+mod episode_viewer;
 mod panda_solver;
 mod panda_tasks;
 mod render_images;
