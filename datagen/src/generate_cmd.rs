@@ -6,15 +6,32 @@
 //! indicatif bar (records/s, solve rate, ETA). Output layout, resume and
 //! sharding: `docs/episode-format.md`.
 
+use std::io::IsTerminal as _;
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use vtla::episode::Domain as EpisodeDomain;
 use vtla_datagen::episode::{self, DatasetConfig, PaletteChoice, Progress, Shard};
+
+/// How often a run whose stderr is not a terminal logs a progress line.
+const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+
+/// A record rate with the decimals it needs: `12 records/s`, `3.4 records/s`,
+/// `0.52 records/s`, `0.0061 records/s` (two significant digits below 10).
+fn format_rate(per_sec: f64) -> String {
+    let decimals = if !per_sec.is_finite() || per_sec <= 0.0 || per_sec >= 10.0 {
+        0
+    } else {
+        // Digits after the point that keep two significant ones.
+        (1.0 - per_sec.log10().floor()).max(1.0) as usize
+    };
+    format!("{per_sec:.decimals$} records/s")
+}
 
 /// A domain on the command line (`generate` and `render`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -147,15 +164,22 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             r.end - r.start
         })
         .sum();
-    let pb = ProgressBar::new(total);
+    // On a terminal: a bar. Otherwise (log file, pipe, batch job) the bar is
+    // hidden, so a line is logged every PROGRESS_EVERY instead.
+    let terminal = std::io::stderr().is_terminal();
+    let pb = if terminal {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
     pb.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} records, {per_sec}, solved {msg} [{elapsed} < {eta}]",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{bar:40} {pos}/{len} records, {msg} [{elapsed} < {eta}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let solved = AtomicU64::new(0);
     let done = AtomicU64::new(0);
+    let started = Instant::now();
+    let last_line = Mutex::new(Instant::now());
     let progress = |p: Progress| {
         let (n, s) = match p {
             Progress::Resumed { records, solved } => {
@@ -166,8 +190,23 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         };
         let s = solved.fetch_add(s, Ordering::Relaxed) + s;
         let d = done.fetch_add(n, Ordering::Relaxed) + n;
-        pb.set_message(format!("{:.0}%", 100.0 * s as f64 / d.max(1) as f64));
+        let status = format!(
+            "{}, solved {:.0}%",
+            format_rate(pb.per_sec()),
+            100.0 * s as f64 / d.max(1) as f64
+        );
         pb.inc(n);
+        if terminal {
+            pb.set_message(status);
+        } else if let Ok(mut last) = last_line.lock()
+            && (last.elapsed() >= PROGRESS_EVERY || d == total)
+        {
+            *last = Instant::now();
+            tracing::info!(
+                "{d}/{total} records, {status}, {:.0} s elapsed",
+                started.elapsed().as_secs_f64()
+            );
+        }
     };
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(j) = args.jobs {
@@ -216,4 +255,19 @@ pub fn run_index(args: IndexArgs) -> anyhow::Result<()> {
         args.dir.join("index.json").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::format_rate;
+
+    #[test]
+    fn regress_rate_has_sensible_decimals() {
+        assert_eq!(format_rate(123.456), "123 records/s");
+        assert_eq!(format_rate(12.34), "12 records/s");
+        assert_eq!(format_rate(3.4567), "3.5 records/s");
+        assert_eq!(format_rate(0.5234), "0.52 records/s");
+        assert_eq!(format_rate(0.061234), "0.061 records/s");
+        assert_eq!(format_rate(0.0), "0 records/s");
+    }
 }

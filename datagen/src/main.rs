@@ -1,5 +1,6 @@
 //! `datagen`: command-line front end of [`vtla_datagen`].
 
+use std::io::IsTerminal as _;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -41,6 +42,8 @@ fn run(args: Args) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
+        // No colour codes into files and pipes.
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     match args.command {
         Some(Command::Render(a)) => render_cmd::run(a),
@@ -50,7 +53,32 @@ fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
+/// Mesa's drivers print `error: XDG_RUNTIME_DIR is invalid or not set in
+/// the environment.` when the variable does not name a directory; a headless
+/// run (batch job, container) often has none. Points it at a private
+/// temporary directory (mode 0700, removed at exit) instead. Must run before
+/// any thread starts.
+fn private_runtime_dir() -> Option<tempfile::TempDir> {
+    let valid = std::env::var_os("XDG_RUNTIME_DIR")
+        .is_some_and(|d| !d.is_empty() && std::path::Path::new(&d).is_dir());
+    if valid {
+        return None;
+    }
+    let dir = tempfile::Builder::new()
+        .prefix("datagen-runtime-")
+        .tempdir()
+        .ok()?;
+    // SAFETY: called first thing in `main`, before any other thread exists,
+    // so nothing reads the environment concurrently.
+    #[allow(unsafe_code)]
+    unsafe {
+        std::env::set_var("XDG_RUNTIME_DIR", dir.path());
+    }
+    Some(dir)
+}
+
 fn main() -> ExitCode {
+    let _runtime_dir = private_runtime_dir();
     let args = Args::parse();
     match run(args) {
         Ok(()) => ExitCode::SUCCESS,

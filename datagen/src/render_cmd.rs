@@ -1,15 +1,20 @@
-//! `datagen render`: writes a contact sheet of one record's views.
+//! `datagen render`: writes a contact sheet of one record's views, labelled
+//! with the view names, each object's id at its centre and (under the row)
+//! the seed, record, family, palette and formula.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
+use vtla::camera::{ImageProjection, PandaView};
 use vtla::palette::Palette;
-use vtla_datagen::antmaze::{Family as AntFamily, Maze, TaskPlan};
+use vtla::scene::SceneObject;
+use vtla_datagen::antmaze::{Family as AntFamily, GenerateConfig, Maze, TaskPlan, generate_record};
+use vtla_datagen::episode::serde_name;
 use vtla_datagen::panda::{PandaSolver, SceneConfig, Skeleton, sample_record_task};
 use vtla_datagen::render::{
-    ContactSheet, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RASTER_SIZE,
-    TableScene, write_png,
+    ContactSheet, Mark, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer,
+    RASTER_SIZE, TableScene, write_png,
 };
 use vtla_datagen::seed::record_rng;
 
@@ -50,6 +55,32 @@ pub struct RenderArgs {
     floor: bool,
 }
 
+/// Each object's id `O<id>` at the pixel of its centre (objects outside the
+/// image are left out).
+fn marks(projection: &dyn ImageProjection, objects: &[SceneObject]) -> Vec<Mark> {
+    objects
+        .iter()
+        .filter_map(|o| {
+            projection.pixel(o.centre).map(|_| Mark {
+                pixel: projection.project(o.centre).unwrap_or_default(),
+                text: o.label(),
+            })
+        })
+        .collect()
+}
+
+/// The sheet's caption: which record, family, palette, and the formula.
+fn caption(args: &RenderArgs, family: &str, formula: &str) -> String {
+    let palette = match args.palette {
+        PaletteArg::Legacy => "legacy",
+        PaletteArg::Unique => "unique",
+    };
+    format!(
+        "seed {} record {} | {family} | palette {palette} | {formula}",
+        args.seed, args.record
+    )
+}
+
 /// Runs `datagen render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let palette = match args.palette {
@@ -74,31 +105,57 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 ..Default::default()
             };
             let mut renderer = PandaRenderer::new(config).context("creating the renderer")?;
+            let objects = task.scene.objects.clone();
             let scene = TableScene {
-                objects: task.scene.objects,
+                objects: task.scene.objects.clone(),
                 palette,
                 floor: args.floor,
             };
-            for img in renderer
+            let images = renderer
                 .render(&scene)
-                .context("rendering the Panda views")?
+                .context("rendering the Panda views")?;
+            for ((img, view), cam) in images
+                .into_iter()
+                .zip(PandaView::ALL)
+                .zip(renderer.cameras())
             {
-                sheet.push(img);
+                sheet.push_labelled(img, view.name(), marks(cam, &objects));
             }
+            sheet.set_caption(&caption(&args, &serde_name(&task.family), &task.text()));
             args.size.max(256)
         }
         Domain::Antmaze => {
             let maze = Maze::large();
-            let family = AntFamily::ALL[(args.record % 4) as usize];
-            let plan = TaskPlan::sample(&maze, family, &mut rng)
-                .context("sampling the AntMaze task (no plan)")?;
+            // The record as the generator makes it (rollout and calibrated
+            // formula); its task plan alone when no rollout verifies.
+            let config = GenerateConfig {
+                seed: args.seed,
+                records: args.record + 1,
+                ..GenerateConfig::default()
+            };
+            let (objects, family, formula) =
+                match generate_record(&maze, &config, args.record).record {
+                    Some(r) => (r.objects, serde_name(&r.family), r.formula),
+                    None => {
+                        let family = AntFamily::ALL[(args.record % 4) as usize];
+                        let plan = TaskPlan::sample(&maze, family, &mut rng)
+                            .context("sampling the AntMaze task (no plan)")?;
+                        (
+                            plan.objects,
+                            serde_name(&family),
+                            "(no verified rollout)".to_owned(),
+                        )
+                    }
+                };
             let walls = (0..maze.rows())
                 .map(|r| (0..maze.cols()).map(|c| !maze.is_free((r, c))).collect())
                 .collect();
             let raster =
                 MazeRaster::new(MazeGrid::new(walls)?, MazeLayout::default(), RASTER_SIZE)?;
-            sheet.push(raster.map());
-            sheet.push(raster.targets(&plan.objects, palette));
+            let m = marks(raster.frame(), &objects);
+            sheet.push_labelled(raster.map(), "map", m.clone());
+            sheet.push_labelled(raster.targets(&objects, palette), "targets", m);
+            sheet.set_caption(&caption(&args, &family, &formula));
             256
         }
     };

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum EpisodeWriteError {
     /// File system error on `path`.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The path.
         path: PathBuf,
@@ -16,7 +16,7 @@ pub enum EpisodeWriteError {
         source: std::io::Error,
     },
     /// The MCAP library failed.
-    #[error("writing MCAP {path}: {source}")]
+    #[error("writing MCAP {path}")]
     Mcap {
         /// The file.
         path: PathBuf,
@@ -87,5 +87,46 @@ pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Episo
     move |source| EpisodeWriteError::Io {
         path: path.to_owned(),
         source,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message and its causes as `anyhow`'s `{:#}` prints them.
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut s = e.to_string();
+        let mut cur = e.source();
+        while let Some(c) = cur {
+            s += &format!(": {c}");
+            cur = c.source();
+        }
+        s
+    }
+
+    #[test]
+    fn regress_os_error_printed_once() {
+        let os = || std::io::Error::from_raw_os_error(17);
+        let errors = [
+            EpisodeWriteError::Io {
+                path: PathBuf::from("out/.episodes-00000.mcap.tmp"),
+                source: os(),
+            },
+            EpisodeWriteError::Mcap {
+                path: PathBuf::from("out/episodes-00000.mcap"),
+                source: mcap::McapError::Io(os()),
+            },
+            EpisodeWriteError::Read(vtla::episode::EpisodeError::Io {
+                path: PathBuf::from("out/index.json"),
+                source: os(),
+            }),
+        ];
+        let text = os().to_string();
+        for e in &errors {
+            let c = chain(e);
+            assert_eq!(c.matches(&text).count(), 1, "{c}");
+            assert!(c.contains("out/"), "{c}");
+        }
     }
 }

@@ -33,5 +33,5 @@ pub use dataset::{
     Shard, build_index, file_name, generate, read_config,
 };
 pub use error::{EpisodeWriteError, Result};
-pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes};
+pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes, serde_name};
 pub use writer::{CHUNK_SIZE, EpisodeWriter, EpisodeWriterBuilder, publish, write_file};

@@ -1,5 +1,6 @@
 //! [`ContactSheet`]: several images side by side in one PNG, for people to
-//! look at; and the PNG encoding used everywhere.
+//! look at, labelled (view titles, object ids at their pixels, a caption such
+//! as the formula) in `font8x8` glyphs; and the PNG encoding used everywhere.
 
 use std::path::Path;
 
@@ -10,11 +11,37 @@ use super::Result;
 /// Gap between images on a sheet, in pixels (default: 4).
 pub const SHEET_GAP: u32 = 4;
 
+/// Glyph scale of sheet labels: each 8 x 8 glyph is drawn `LABEL_SCALE`
+/// times larger (16 x 16 pixels).
+pub const LABEL_SCALE: u32 = 2;
+
+/// Height of one text line on a sheet, in pixels.
+pub const LINE_HEIGHT: u32 = 8 * LABEL_SCALE + 4;
+
+/// A label drawn on an image at a pixel of the unscaled image (an object id
+/// at its centre, say).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mark {
+    /// `(u, v)` in pixels of the image as pushed.
+    pub pixel: [f64; 2],
+    /// Text (ASCII).
+    pub text: String,
+}
+
+#[derive(Clone, Debug)]
+struct Tile {
+    image: RgbImage,
+    title: String,
+    marks: Vec<Mark>,
+}
+
 /// A row of images (each upscaled by an integer factor with nearest-neighbour
-/// sampling, so pixels stay visible) on a grey background.
+/// sampling, so pixels stay visible) on a grey background, optionally with a
+/// title over each image, marks on them and a caption under the row.
 #[derive(Clone, Debug, Default)]
 pub struct ContactSheet {
-    images: Vec<RgbImage>,
+    tiles: Vec<Tile>,
+    caption: String,
 }
 
 impl ContactSheet {
@@ -25,34 +52,163 @@ impl ContactSheet {
 
     /// Adds an image to the right.
     pub fn push(&mut self, image: RgbImage) {
-        self.images.push(image);
+        self.push_labelled(image, "", Vec::new());
+    }
+
+    /// Adds an image to the right with a title above it and `marks` on it.
+    pub fn push_labelled(&mut self, image: RgbImage, title: &str, marks: Vec<Mark>) {
+        self.tiles.push(Tile {
+            image,
+            title: title.to_owned(),
+            marks,
+        });
+    }
+
+    /// Sets the text under the row (wrapped to the sheet's width).
+    pub fn set_caption(&mut self, text: &str) {
+        text.clone_into(&mut self.caption);
     }
 
     /// Composes the sheet with every image scaled to `tile` pixels high
     /// (integer factor, at least 1).
     pub fn compose(&self, tile: u32) -> RgbImage {
-        let scaled: Vec<RgbImage> = self
-            .images
+        let scaled: Vec<(RgbImage, u32)> = self
+            .tiles
             .iter()
-            .map(|img| {
+            .map(|t| {
+                let img = &t.image;
                 let k = (tile / img.height().max(1)).max(1);
-                image::imageops::resize(
+                let scaled = image::imageops::resize(
                     img,
                     img.width() * k,
                     img.height() * k,
                     image::imageops::FilterType::Nearest,
-                )
+                );
+                (scaled, k)
             })
             .collect();
-        let h = scaled.iter().map(RgbImage::height).max().unwrap_or(0) + 2 * SHEET_GAP;
-        let w = scaled.iter().map(|i| i.width() + SHEET_GAP).sum::<u32>() + SHEET_GAP;
+        let titled = self.tiles.iter().any(|t| !t.title.is_empty());
+        let top = SHEET_GAP + if titled { LINE_HEIGHT } else { 0 };
+        let row_h = scaled.iter().map(|(i, _)| i.height()).max().unwrap_or(0);
+        let w = scaled
+            .iter()
+            .map(|(i, _)| i.width() + SHEET_GAP)
+            .sum::<u32>()
+            + SHEET_GAP;
+        let per_line = ((w.saturating_sub(2 * SHEET_GAP)) / (8 * LABEL_SCALE)).max(1) as usize;
+        let lines = wrap(&self.caption, per_line);
+        let h = top + row_h + SHEET_GAP + LINE_HEIGHT * lines.len() as u32;
         let mut sheet = RgbImage::from_pixel(w, h, Rgb([128, 128, 128]));
         let mut x = SHEET_GAP;
-        for img in &scaled {
-            image::imageops::replace(&mut sheet, img, i64::from(x), i64::from(SHEET_GAP));
+        for (t, (img, k)) in self.tiles.iter().zip(&scaled) {
+            image::imageops::replace(&mut sheet, img, i64::from(x), i64::from(top));
+            draw_text(
+                &mut sheet,
+                i64::from(x),
+                i64::from(top - LINE_HEIGHT + 2),
+                &t.title,
+                Rgb([255, 255, 255]),
+            );
+            for m in &t.marks {
+                let px = i64::from(x) + (m.pixel[0] * f64::from(*k)).round() as i64;
+                let py = i64::from(top) + (m.pixel[1] * f64::from(*k)).round() as i64;
+                // A small white box with black text, its top-left at the point.
+                let bw = 8 * LABEL_SCALE * m.text.chars().count() as u32 + 2;
+                fill(
+                    &mut sheet,
+                    px,
+                    py,
+                    bw,
+                    8 * LABEL_SCALE + 2,
+                    Rgb([255, 255, 255]),
+                );
+                draw_text(&mut sheet, px + 1, py + 1, &m.text, Rgb([0, 0, 0]));
+            }
             x += img.width() + SHEET_GAP;
         }
+        for (i, line) in lines.iter().enumerate() {
+            let y = top + row_h + SHEET_GAP + 2 + LINE_HEIGHT * i as u32;
+            draw_text(
+                &mut sheet,
+                i64::from(SHEET_GAP),
+                i64::from(y),
+                line,
+                Rgb([255, 255, 255]),
+            );
+        }
         sheet
+    }
+}
+
+/// Splits `text` into lines of at most `n` characters, at spaces where it can.
+fn wrap(text: &str, n: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for word in text.split_whitespace() {
+        let mut word = word.to_owned();
+        while word.chars().count() > n {
+            let head: String = word.chars().take(n).collect();
+            word = word.chars().skip(n).collect();
+            if !cur.is_empty() {
+                lines.push(std::mem::take(&mut cur));
+            }
+            lines.push(head);
+        }
+        if !cur.is_empty() && cur.chars().count() + 1 + word.chars().count() > n {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(&word);
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
+fn fill(img: &mut RgbImage, x: i64, y: i64, w: u32, h: u32, c: Rgb<u8>) {
+    for yy in y..y + i64::from(h) {
+        for xx in x..x + i64::from(w) {
+            if let (Ok(px), Ok(py)) = (u32::try_from(xx), u32::try_from(yy))
+                && px < img.width()
+                && py < img.height()
+            {
+                img.put_pixel(px, py, c);
+            }
+        }
+    }
+}
+
+/// Draws ASCII `text` with its top-left corner at `(x, y)` in the 8 x 8
+/// glyphs of `font8x8`, scaled by [`LABEL_SCALE`]; other characters as `?`.
+/// Pixels outside the image are skipped.
+pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, colour: Rgb<u8>) {
+    let s = i64::from(LABEL_SCALE);
+    for (i, ch) in text.chars().enumerate() {
+        let code = if ch.is_ascii() {
+            ch as usize
+        } else {
+            '?' as usize
+        };
+        let glyph = font8x8::legacy::BASIC_LEGACY[code];
+        let gx = x + 8 * s * i as i64;
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                // Bit 0 is the leftmost pixel of a glyph row.
+                if bits >> col & 1 == 1 {
+                    fill(
+                        img,
+                        gx + s * col,
+                        y + s * row as i64,
+                        LABEL_SCALE,
+                        LABEL_SCALE,
+                        colour,
+                    );
+                }
+            }
+        }
     }
 }
 
@@ -74,4 +230,63 @@ pub fn write_png(img: &RgbImage, path: &Path) -> Result<()> {
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whether the glyph of `ch` (straight from `font8x8`) is drawn in `c`
+    /// at `(x, y)`, and only there within its cell.
+    fn glyph_at(img: &RgbImage, x: u32, y: u32, ch: char, c: Rgb<u8>) -> bool {
+        let glyph = font8x8::legacy::BASIC_LEGACY[ch as usize];
+        (0..8 * LABEL_SCALE).all(|dy| {
+            (0..8 * LABEL_SCALE).all(|dx| {
+                let on = glyph[(dy / LABEL_SCALE) as usize] >> (dx / LABEL_SCALE) & 1 == 1;
+                (*img.get_pixel(x + dx, y + dy) == c) == on
+            })
+        })
+    }
+
+    #[test]
+    fn regress_sheet_carries_titles_marks_and_caption() {
+        let mut sheet = ContactSheet::new();
+        let img = RgbImage::from_pixel(32, 32, Rgb([40, 40, 40]));
+        let mark = Mark {
+            pixel: [10.0, 12.0],
+            text: "O7".into(),
+        };
+        sheet.push_labelled(img.clone(), "map", vec![mark]);
+        sheet.push_labelled(img, "targets", Vec::new());
+        sheet.set_caption("F[0,5] O7");
+        let out = sheet.compose(64);
+        let (white, black) = (Rgb([255, 255, 255]), Rgb([0, 0, 0]));
+        // Titles above each tile (tiles are 64 px: scale 2).
+        let top = SHEET_GAP + LINE_HEIGHT;
+        let title_y = top - LINE_HEIGHT + 2;
+        for (i, ch) in "map".chars().enumerate() {
+            let x = SHEET_GAP + 8 * LABEL_SCALE * i as u32;
+            assert!(glyph_at(&out, x, title_y, ch, white), "title glyph {ch}");
+        }
+        let x2 = SHEET_GAP + 64 + SHEET_GAP;
+        assert!(glyph_at(&out, x2, title_y, 't', white));
+        // The mark: its text one pixel inside its box at 2 x (10, 12).
+        let (mx, my) = (SHEET_GAP + 20 + 1, top + 24 + 1);
+        assert!(glyph_at(&out, mx, my, 'O', black));
+        assert!(glyph_at(&out, mx + 8 * LABEL_SCALE, my, '7', black));
+        // The caption under the row.
+        let cy = top + 64 + SHEET_GAP + 2;
+        assert!(glyph_at(&out, SHEET_GAP, cy, 'F', white));
+        assert!(glyph_at(&out, SHEET_GAP + 8 * LABEL_SCALE, cy, '[', white));
+        // 140 px hold 8 glyphs: "O7" wraps onto a second line.
+        assert!(glyph_at(&out, SHEET_GAP, cy + LINE_HEIGHT, 'O', white));
+        assert_eq!(out.height(), top + 64 + SHEET_GAP + 2 * LINE_HEIGHT);
+    }
+
+    #[test]
+    fn captions_wrap_at_spaces() {
+        assert_eq!(wrap("ab cd ef", 5), ["ab cd", "ef"]);
+        assert_eq!(wrap("abcdefg", 3), ["abc", "def", "g"]);
+        assert!(wrap("", 4).is_empty());
+    }
 }

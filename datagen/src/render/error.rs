@@ -15,16 +15,16 @@ pub enum RenderError {
         tried: String,
     },
     /// The adapter refused to create a device.
-    #[error("could not create a wgpu device: {0}")]
+    #[error("could not create a wgpu device")]
     RequestDevice(#[from] wgpu::RequestDeviceError),
     /// Waiting for the GPU failed.
-    #[error("waiting for the GPU failed: {0}")]
+    #[error("waiting for the GPU failed")]
     Poll(#[from] wgpu::PollError),
     /// Mapping the readback buffer failed.
-    #[error("reading the rendered image back failed: {0}")]
+    #[error("reading the rendered image back failed")]
     Map(#[from] wgpu::BufferAsyncError),
     /// The mapped readback range was not accessible.
-    #[error("readback buffer range not accessible: {0}")]
+    #[error("readback buffer range not accessible")]
     MapRange(#[from] wgpu::MapRangeError),
     /// The requested image size is zero or larger than the device allows.
     #[error("image size {width} x {height} is not renderable (max {max} per side)")]
@@ -63,10 +63,10 @@ pub enum RenderError {
     #[error("maze grid must be non-empty and rectangular: {0}")]
     BadMaze(String),
     /// PNG encoding or decoding failed.
-    #[error("PNG encoding failed: {0}")]
+    #[error("PNG encoding failed")]
     Png(#[from] image::ImageError),
     /// Writing a file failed.
-    #[error("I/O error: {0}")]
+    #[error("I/O error")]
     Io(#[from] std::io::Error),
 }
 
@@ -87,5 +87,13 @@ mod tests {
             msg.contains("mesa-vulkan-drivers") && msg.contains("Vulkan, GL"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn regress_os_error_printed_once() {
+        let e = RenderError::Io(std::io::Error::from_raw_os_error(17));
+        let os = std::io::Error::from_raw_os_error(17).to_string();
+        let chain = format!("{e}: {}", std::error::Error::source(&e).unwrap());
+        assert_eq!(chain.matches(&os).count(), 1, "{chain}");
     }
 }

@@ -65,7 +65,9 @@ mod renderer;
 mod robot_drawer;
 mod table_scene;
 
-pub use contact_sheet::{ContactSheet, SHEET_GAP, encode_png, write_png};
+pub use contact_sheet::{
+    ContactSheet, LABEL_SCALE, LINE_HEIGHT, Mark, SHEET_GAP, draw_text, encode_png, write_png,
+};
 pub use demo::{ANTMAZE_LARGE, DemoScene, mix};
 pub use draw::{Detail, DrawItem, Geometry, translation};
 pub use error::{RenderError, Result};

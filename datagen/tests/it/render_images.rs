@@ -166,12 +166,10 @@ fn fixed_seed_renders_are_byte_identical() {
 
 #[test]
 fn render_command_writes_contact_sheets() {
+    use vtla_datagen::render::{LINE_HEIGHT, SHEET_GAP};
     let dir = std::env::temp_dir().join(format!("vtla-render-cmd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for (domain, size) in [
-        ("panda", (2 * 256 + 12, 256 + 8)),
-        ("antmaze", (2 * 256 + 12, 256 + 8)),
-    ] {
+    for domain in ["panda", "antmaze"] {
         let out = dir.join(format!("{domain}.png"));
         let status = std::process::Command::new(env!("CARGO_BIN_EXE_datagen"))
             .args([
@@ -182,7 +180,14 @@ fn render_command_writes_contact_sheets() {
             .unwrap();
         assert!(status.success(), "{domain}");
         let img = image::open(&out).unwrap().to_rgb8();
-        assert_eq!(img.dimensions(), size, "{domain}");
+        // Two 256 px tiles under a title line, a caption of whole lines below.
+        assert_eq!(img.width(), 2 * 256 + 3 * SHEET_GAP, "{domain}");
+        let caption = img.height() - (256 + 2 * SHEET_GAP + LINE_HEIGHT);
+        assert!(
+            caption >= LINE_HEIGHT && caption % LINE_HEIGHT == 0,
+            "{domain}: {:?}",
+            img.dimensions()
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
