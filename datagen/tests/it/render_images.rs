@@ -184,7 +184,7 @@ fn render_command_writes_contact_sheets() {
         assert_eq!(img.width(), 2 * 256 + 3 * SHEET_GAP, "{domain}");
         let caption = img.height() - (256 + 2 * SHEET_GAP + LINE_HEIGHT);
         assert!(
-            caption >= LINE_HEIGHT && caption % LINE_HEIGHT == 0,
+            caption >= LINE_HEIGHT && caption.is_multiple_of(LINE_HEIGHT),
             "{domain}: {:?}",
             img.dimensions()
         );
