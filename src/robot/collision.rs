@@ -278,6 +278,22 @@ impl CollisionModel {
         &self.link_radius
     }
 
+    /// Signed distance (m) from `point`, given in `link`'s frame, to that
+    /// link's collision geometry: negative inside it (by the depth to its
+    /// surface), `None` when the link has no geometry.
+    pub fn link_point_distance(&self, link: usize, point: &Point3) -> Option<Real> {
+        self.parts
+            .get(link)?
+            .iter()
+            .fold(None, |best: Option<Real>, part| {
+                let v = to_parry_vec(&(part.local.inverse() * point).coords);
+                let proj = part.shape.project_local_point(v, false);
+                let d = (v - proj.point).length();
+                let d = if proj.is_inside { -d } else { d };
+                Some(best.map_or(d, |b| b.min(d)))
+            })
+    }
+
     /// Whether a link has collision geometry.
     pub fn has_geometry(&self, link: usize) -> bool {
         self.parts.get(link).is_some_and(|p| !p.is_empty())

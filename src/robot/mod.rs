@@ -128,6 +128,9 @@ pub use mesh::{MeshFormat, read_mesh};
 pub use model::{Joint, JointKind, JointLimits, Link, Mimic, Robot};
 pub use obstacle::Obstacle;
 pub use package::PackageMap;
-pub use panda::{PANDA_ARM_JOINTS, PANDA_BASE_XYZ, PANDA_Q0, PANDA_URDF, panda_base};
+pub use panda::{
+    PANDA_ARM_JOINTS, PANDA_BASE_XYZ, PANDA_COLLISION_HULLS, PANDA_Q0, PANDA_TABLE_Z, PANDA_URDF,
+    panda_base,
+};
 pub use rapier_arm::RapierArm;
 pub use sweep::{Hit, HitKind, SweepChecker, SweepOptions, SweepReport};

@@ -53,10 +53,11 @@ impl Obstacle {
         )
     }
 
-    /// The Panda domain table (REFERENCE section 3): top at z = 0.62,
+    /// The Panda domain table (REFERENCE section 3): top at z = 0.62
+    /// ([`PANDA_TABLE_Z`](super::PANDA_TABLE_Z)),
     /// x in [0, 0.9], y in [-0.75, 0.75], 5 cm thick.
     pub fn panda_table() -> Self {
-        Self::table_top(0.62, [0.0, 0.9], [-0.75, 0.75], 0.05)
+        Self::table_top(super::PANDA_TABLE_Z, [0.0, 0.9], [-0.75, 0.75], 0.05)
     }
 
     pub(crate) fn shape(&self) -> (Pose, SharedShape) {

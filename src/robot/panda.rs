@@ -1,14 +1,29 @@
 //! The Franka Panda of the Panda domain: [`Robot::panda`] and its constants
 //! (REFERENCE section 3).
 
+use std::collections::BTreeMap;
+
 use super::chain::Chain;
-use super::error::Result;
+use super::error::{Result, RobotError};
+use super::geometry::{Collision, Geometry, MeshData, MeshPart};
 use super::math::{Pose, Real};
 use super::model::Robot;
 use super::package::PackageMap;
 
 /// The committed URDF (`assets/panda/panda.urdf`, written by `tools/panda_urdf.py`).
 pub const PANDA_URDF: &str = include_str!("../../assets/panda/panda.urdf");
+
+/// The Panda's collision geometry (`assets/panda/collision_hulls.json`, written
+/// by `tools/panda_collision_hulls.py`): per link, in the link frame, the
+/// vertices of franka_ros' collision meshes and the corners of its finger
+/// boxes; [`Robot::panda`] makes each link's convex hull of them its one
+/// collision element.
+pub const PANDA_COLLISION_HULLS: &str = include_str!("../../assets/panda/collision_hulls.json");
+
+#[derive(serde::Deserialize)]
+struct HullPoints {
+    links: BTreeMap<String, Vec<[Real; 3]>>,
+}
 
 /// The seven arm joints, in `q` order.
 pub const PANDA_ARM_JOINTS: [&str; 7] = [
@@ -24,6 +39,11 @@ pub const PANDA_ARM_JOINTS: [&str; 7] = [
 /// Start configuration of every Panda record.
 pub const PANDA_Q0: [Real; 7] = [0.0, 0.0, 0.0, -2.0, 0.0, 1.867502, 0.0];
 
+/// Height of the Panda table top (m, world frame; REFERENCE section 3): the one
+/// value the collision table ([`Obstacle::panda_table`](super::Obstacle::panda_table)),
+/// the scene sampler, the solver and the renderer use.
+pub const PANDA_TABLE_Z: Real = 0.62;
+
 /// Where the scene places the robot base (root frame origin), in world coordinates.
 pub const PANDA_BASE_XYZ: [Real; 3] = [0.0, 0.0, 0.6];
 
@@ -33,12 +53,35 @@ pub fn panda_base() -> Pose {
 }
 
 impl Robot {
-    /// The Panda from the embedded `assets/panda/panda.urdf` (primitive
-    /// geometry only, so nothing is read from disk).
+    /// The Panda from the embedded `assets/panda/panda.urdf` (kinematics and
+    /// primitive visuals) with the convex hulls of
+    /// [`PANDA_COLLISION_HULLS`] as the collision geometry of every link
+    /// that has any (the URDF's primitive collision elements are replaced);
+    /// nothing is read from disk.
     pub fn panda() -> Result<Robot> {
         let mut r =
             Robot::from_urdf_str(PANDA_URDF, std::path::Path::new("."), &PackageMap::new())?;
         r.source = Some(std::path::PathBuf::from("assets/panda/panda.urdf"));
+        let source = std::path::PathBuf::from("assets/panda/collision_hulls.json");
+        let hulls: HullPoints =
+            serde_json::from_str(PANDA_COLLISION_HULLS).map_err(|e| RobotError::Parse {
+                path: source.clone(),
+                message: e.to_string(),
+            })?;
+        for (name, vertices) in hulls.links {
+            let i = r.link_index(&name)?;
+            r.links[i].collisions = vec![Collision {
+                origin: Pose::identity(),
+                geometry: Geometry::Mesh(std::sync::Arc::new(MeshData {
+                    source: source.clone(),
+                    parts: vec![MeshPart {
+                        vertices,
+                        triangles: Vec::new(),
+                        colour: None,
+                    }],
+                })),
+            }];
+        }
         Ok(r)
     }
 

@@ -17,8 +17,28 @@ fn panda() -> (Robot, Chain, CollisionModel) {
     (robot, chain, model)
 }
 
+/// The committed URDF as written, with its primitive collision elements
+/// (capsules, cylinders, boxes), for the cases computed by hand.
+fn panda_primitives() -> (Robot, Chain, CollisionModel) {
+    let robot = Robot::from_urdf_str(
+        vtla::robot::PANDA_URDF,
+        std::path::Path::new("."),
+        &vtla::robot::PackageMap::new(),
+    )
+    .unwrap();
+    let chain = robot.panda_arm_chain().unwrap();
+    let model = CollisionModel::new(&robot, &chain, &CollisionOptions::panda()).unwrap();
+    (robot, chain, model)
+}
+
+/// The points of `link` in `assets/panda/collision_hulls.json` (link frame).
+fn hull_points(link: &str) -> Vec<[f64; 3]> {
+    let v: serde_json::Value = serde_json::from_str(vtla::robot::PANDA_COLLISION_HULLS).unwrap();
+    serde_json::from_value(v["links"][link].clone()).unwrap()
+}
+
 // At q = 0 the arm stands straight up. Root-frame geometry by hand from the
-// URDF: link4's frame is at (0.0825, 0, 0.649) with its z axis along -y
+// URDF's primitives: link4's frame is at (0.0825, 0, 0.649) with its z axis along -y
 // (Rx(pi/2)), so its elbow capsule (radius 0.055, segment link4 z in [0, 0.056])
 // covers root points within 0.055 of the segment (0.0825, [-0.056, 0], 0.649).
 // A sphere of radius 0.05 centred at root (0.0825, -0.056 - 0.055 - 0.05 - g, 0.649)
@@ -32,7 +52,7 @@ fn sphere_beside_link4(gap: f64) -> Obstacle {
 
 #[test]
 fn sphere_beside_link4_distance_touch_and_penetration() {
-    let (robot, chain, model) = panda();
+    let (robot, chain, model) = panda_primitives();
     let frames = chain.fk(&[0.0; 7]).unwrap();
     let link4 = robot.link_index("panda_link4").unwrap();
     for gap in [0.015, 0.0, -0.02] {
@@ -95,12 +115,26 @@ fn arm_through_the_table() {
     let (robot, chain, model) = panda();
     let table = Obstacle::panda_table();
     // q0: the hand is high (flange at z 1.0465); the lowest non-exempt geometry
-    // is the bottom of link1's capsule: world z 0.6 + 0.333 - 0.137 - 0.055 =
-    // 0.741, i.e. 0.121 above the table top at 0.62.
+    // is the flat bottom of link1's hull, whose frame stands upright at world z
+    // 0.6 + 0.333: its lowest point is its lowest mesh vertex, above the table
+    // top at 0.62 by 0.933 + min z - 0.62 (0.121 for the primitives' capsule).
+    let low = hull_points("panda_link1")
+        .iter()
+        .map(|v| v[2])
+        .fold(f64::INFINITY, f64::min);
     let d0 = model
         .distance(&chain.fk(&PANDA_Q0).unwrap(), &table)
         .unwrap();
     assert_eq!(robot.links[d0.link].name, "panda_link1");
+    assert!(
+        (d0.distance - (0.933 + low - 0.62)).abs() < 1e-9,
+        "{}",
+        d0.distance
+    );
+    let (_, _, primitives) = panda_primitives();
+    let d0 = primitives
+        .distance(&chain.fk(&PANDA_Q0).unwrap(), &table)
+        .unwrap();
     assert!((d0.distance - 0.121).abs() < 1e-6, "{}", d0.distance);
     // q2 = pi/2, q4 = -pi/2 (planar, by hand): shoulder (0, 0.333) in the
     // root x-z plane, upper arm horizontal to link3 at (0.316, 0.333), elbow at
@@ -361,4 +395,106 @@ fn pruned_queries_equal_the_exhaustive_minimum() {
             .fold(f64::INFINITY, f64::min);
         assert!((model.self_distance(&f).unwrap().distance - all).abs() < 1e-12);
     }
+}
+
+/// For each link of franka_ros' Panda (example-robot-data) with collision
+/// geometry (meshes; boxes for the fingers): the largest signed distance from
+/// our model's geometry of that link (negative inside) over every mesh vertex
+/// and box corner and over points spread over each face of their convex hull
+/// (parry), with the worst point (link frame).
+fn franka_hull_excess(erd: &std::path::Path) -> Vec<(String, usize, f64, [f64; 3])> {
+    use parry3d_f64::math::Vector;
+    use vtla::robot::Geometry;
+    let urdf = erd.join("robots/panda_description/urdf/panda.urdf");
+    let reference = Robot::from_urdf_file(
+        urdf,
+        &vtla::robot::PackageMap::new().with("example-robot-data", &erd),
+    )
+    .unwrap();
+    let (robot, _, model) = panda();
+    // Same link frames: every joint of ours has franka_ros' origin and axis.
+    for j in &robot.joints {
+        let r = &reference.joints[reference.joint_index(&j.name).unwrap()];
+        let d = (r.origin.translation.vector - j.origin.translation.vector).norm()
+            + r.origin.rotation.angle_to(&j.origin.rotation)
+            + (r.axis - j.axis).norm();
+        assert!(d < 1e-6, "{}: {d}", j.name);
+    }
+    let mut out = Vec::new();
+    for l in &reference.links {
+        let mut points: Vec<Point3<f64>> = Vec::new();
+        for c in &l.collisions {
+            let corners = |h: &[f64; 3]| -> Vec<[f64; 3]> {
+                (0..8)
+                    .map(|i| {
+                        let s = |b: usize| if i & b == 0 { -1.0 } else { 1.0 };
+                        [s(1) * h[0], s(2) * h[1], s(4) * h[2]]
+                    })
+                    .collect()
+            };
+            let parts: Vec<Vec<[f64; 3]>> = match &c.geometry {
+                Geometry::Mesh(m) => m.parts.iter().map(|p| p.vertices.clone()).collect(),
+                Geometry::Box { half_extents } => vec![corners(half_extents)],
+                g => panic!("{}: unexpected collision geometry {g:?}", l.name),
+            };
+            for part in &parts {
+                let local: Vec<Point3<f64>> =
+                    part.iter().map(|v| c.origin * Point3::from(*v)).collect();
+                let hull_in: Vec<Vector> =
+                    local.iter().map(|p| Vector::new(p.x, p.y, p.z)).collect();
+                let (hv, hf) = parry3d_f64::transformation::convex_hull(&hull_in);
+                let hp = |i: u32| {
+                    let v = hv[i as usize];
+                    Point3::new(v.x, v.y, v.z)
+                };
+                const N: usize = 6;
+                for f in &hf {
+                    let (a, b, c) = (hp(f[0]), hp(f[1]), hp(f[2]));
+                    for i in 0..=N {
+                        for j in 0..=(N - i) {
+                            let (s, t) = (i as f64 / N as f64, j as f64 / N as f64);
+                            points.push(a + (b - a) * s + (c - a) * t);
+                        }
+                    }
+                }
+                points.extend(local);
+            }
+        }
+        if points.is_empty() {
+            continue;
+        }
+        let ours = robot.link_index(&l.name).unwrap();
+        let (worst, at) = points
+            .iter()
+            .map(|p| {
+                (
+                    model.link_point_distance(ours, p).unwrap_or(f64::INFINITY),
+                    p,
+                )
+            })
+            .fold((f64::NEG_INFINITY, Point3::origin()), |b, (d, p)| {
+                if d > b.0 { (d, *p) } else { b }
+            });
+        out.push((l.name.clone(), points.len(), worst, [at.x, at.y, at.z]));
+    }
+    out
+}
+
+#[test]
+fn collision_model_contains_the_franka_collision_mesh_hulls() {
+    let Some(erd) =
+        super::shared::example_robot_data(std::path::Path::new(env!("CARGO_MANIFEST_DIR")))
+    else {
+        return;
+    };
+    let excess = franka_hull_excess(&erd);
+    // Every link of franka_ros' Panda with a collision mesh: link0..link7,
+    // the hand and both fingers.
+    assert_eq!(excess.len(), 11, "{excess:?}");
+    let outside: Vec<_> = excess.iter().filter(|e| e.2 > 0.0).collect();
+    assert!(
+        outside.is_empty(),
+        "points of the franka collision hulls outside our collision model (link, points, \
+         largest distance outside, where in the link frame): {outside:#?}"
+    );
 }
