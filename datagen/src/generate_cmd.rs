@@ -3,7 +3,8 @@
 //! Stage 1: clap [`GenerateArgs`] (raw flags, optional `--config FILE.toml`);
 //! stage 2: [`GenerateArgs::resolve`] -> a validated [`DatasetConfig`] (file
 //! values, then flags) -> [`vtla_datagen::episode::generate`], with an
-//! indicatif bar (records/s, solve rate, ETA). Output layout, resume and
+//! indicatif bar (records/s, solve rate, ETA), and at the end the summary
+//! table ([`vtla_datagen::summary::Summary::table`]). Output layout, resume and
 //! sharding: `docs/episode-format.md`.
 
 use std::path::PathBuf;
@@ -60,8 +61,8 @@ pub struct GenerateArgs {
     /// Palettes to render (default: unique).
     #[arg(long, value_enum)]
     pub palette: Option<PaletteArg>,
-    /// Image side in pixels (default: 128 Panda, 64 AntMaze).
-    #[arg(long)]
+    /// Image side in pixels, 8..=4096 (default: 128 Panda, 64 AntMaze).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(8..=4096))]
     pub resolution: Option<u32>,
     /// Records per MCAP file (default: 256).
     #[arg(long)]
@@ -189,6 +190,9 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         write_share = if busy > 0.0 { t.write_s / busy } else { 0.0 },
         "done"
     );
+    if let Some(s) = &report.summary {
+        eprintln!("{}", s.table(t0.elapsed().as_secs_f64()));
+    }
     match report.summary {
         Some(s) => tracing::info!(
             records = s.records,
@@ -215,5 +219,6 @@ pub fn run_index(args: IndexArgs) -> anyhow::Result<()> {
         "wrote {}",
         args.dir.join("index.json").display()
     );
+    eprintln!("{}", s.table(s.seconds_per_record * s.records as f64));
     Ok(())
 }

@@ -42,9 +42,9 @@ pub struct RenderArgs {
     /// Identity palette.
     #[arg(long, value_enum, default_value = "unique")]
     palette: PaletteArg,
-    /// Panda image width and height in pixels.
-    #[arg(long, default_value_t = 128)]
-    size: u32,
+    /// Panda image side (width and height) in pixels, as `datagen --resolution`.
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(8..=4096))]
+    resolution: u32,
     /// Panda: draw a floor plane at z = 0.
     #[arg(long)]
     floor: bool,
@@ -69,8 +69,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                 .task;
             tracing::info!(formula = %task.text(), "record");
             let config = PandaRenderConfig {
-                width: args.size,
-                height: args.size,
+                width: args.resolution,
+                height: args.resolution,
                 ..Default::default()
             };
             let mut renderer = PandaRenderer::new(config).context("creating the renderer")?;
@@ -85,7 +85,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             {
                 sheet.push(img);
             }
-            args.size.max(256)
+            args.resolution.max(256)
         }
         Domain::Antmaze => {
             let maze = Maze::large();

@@ -7,6 +7,10 @@ use serde::{Deserialize, Serialize};
 /// Per-family counts.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FamilyCounts {
+    /// The family's name (`reach_stay`, `and_or`, ...; empty for a code
+    /// without one, such as 255 for records whose scene could not be drawn).
+    #[serde(default)]
+    pub name: String,
     /// Records of the family.
     pub records: u64,
     /// Records with a verified demonstration.
@@ -27,8 +31,8 @@ pub struct RecordTally {
     pub rejected_scenes: u64,
 }
 
-/// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"records",
-/// "solved"}, ...}, "failures": {reason: count}, "seconds_per_record",
+/// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"name",
+/// "records", "solved"}, ...}, "failures": {reason: count}, "seconds_per_record",
 /// "median_record_seconds", "rejected_scenes"}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -38,7 +42,7 @@ pub struct Summary {
     pub solved: u64,
     /// Verified demonstrations in total.
     pub demos: u64,
-    /// Per family code ("0".."3"); every family is listed.
+    /// Per family code ("0".."3"), with the family's name; every family is listed.
     pub per_family: BTreeMap<String, FamilyCounts>,
     /// Failure reasons of unsolved records. Panda: `unsolved_robustness`,
     /// `unsolved_collision`, `unsolved_limits` (what the best candidate of
@@ -62,14 +66,23 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Counts `tallies` of a run that took `seconds` of wall-clock time.
+    /// Counts `tallies` of a run that took `seconds` of wall-clock time;
+    /// `families` are the family names by code.
     pub fn new(
         tallies: impl IntoIterator<Item = RecordTally>,
-        families: u8,
+        families: &[&str],
         seconds: f64,
     ) -> Summary {
-        let mut per_family: BTreeMap<String, FamilyCounts> = (0..families)
-            .map(|f| (f.to_string(), FamilyCounts::default()))
+        let mut per_family: BTreeMap<String, FamilyCounts> = families
+            .iter()
+            .enumerate()
+            .map(|(code, name)| {
+                let counts = FamilyCounts {
+                    name: (*name).to_owned(),
+                    ..FamilyCounts::default()
+                };
+                (code.to_string(), counts)
+            })
             .collect();
         let (mut records, mut solved, mut demos) = (0, 0, 0);
         let mut failures = BTreeMap::new();
@@ -117,13 +130,78 @@ impl Summary {
     }
 }
 
+impl Summary {
+    /// The short table `datagen` prints at the end of a run: totals, one row
+    /// per family (by name), the failure reasons and the time (`seconds` of
+    /// wall-clock time, this run's).
+    pub fn table(&self, seconds: f64) -> String {
+        use std::fmt::Write as _;
+        let pct = |n: u64, of: u64| {
+            if of == 0 {
+                0.0
+            } else {
+                100.0 * n as f64 / of as f64
+            }
+        };
+        let mut t = String::new();
+        let _ = writeln!(
+            t,
+            "{:<16} {:>8} {:>8} {:>7} {:>7}",
+            "family", "records", "solved", "rate", "demos"
+        );
+        let mut families: Vec<(&String, &FamilyCounts)> = self.per_family.iter().collect();
+        families.sort_by_key(|(code, _)| code.parse::<u32>().unwrap_or(u32::MAX));
+        for (code, f) in families {
+            let name = if f.name.is_empty() {
+                code.as_str()
+            } else {
+                f.name.as_str()
+            };
+            let _ = writeln!(
+                t,
+                "{:<16} {:>8} {:>8} {:>6.1}%",
+                name,
+                f.records,
+                f.solved,
+                pct(f.solved, f.records)
+            );
+        }
+        let _ = writeln!(
+            t,
+            "{:<16} {:>8} {:>8} {:>6.1}% {:>7}",
+            "all",
+            self.records,
+            self.solved,
+            pct(self.solved, self.records),
+            self.demos
+        );
+        if self.failures.is_empty() {
+            let _ = writeln!(t, "failures: none");
+        } else {
+            let list: Vec<String> = self
+                .failures
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect();
+            let _ = writeln!(t, "failures: {}", list.join(", "));
+        }
+        let per = if self.records > 0 {
+            seconds / self.records as f64
+        } else {
+            0.0
+        };
+        let _ = write!(t, "time: {seconds:.1} s ({per:.2} s per record)");
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn median_of_odd_and_even_counts() {
-        let s = Summary::new(std::iter::empty(), 4, 0.0);
+        let s = Summary::new(std::iter::empty(), &["a", "b", "c", "d"], 0.0);
         assert_eq!(
             s.clone()
                 .with_record_seconds(vec![3.0, 1.0, 2.0])

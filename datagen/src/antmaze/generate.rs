@@ -196,7 +196,7 @@ pub fn summarize(outcomes: &[Outcome], seconds: f64) -> Summary {
         failure: o.failure.map(failure_name),
         rejected_scenes: 0,
     });
-    Summary::new(tallies, Family::ALL.len() as u8, seconds)
+    Summary::new(tallies, &Family::ALL.map(Family::name), seconds)
 }
 
 /// Generates all records of `cfg` in parallel (rayon's current pool), calling

@@ -61,6 +61,16 @@ impl Family {
         Family::KeyDoor,
     ];
 
+    /// The name (as serialized): `reach`, `and_or`, `sequential`, `key_door`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Reach => "reach",
+            Family::AndOr => "and_or",
+            Family::Sequential => "sequential",
+            Family::KeyDoor => "key_door",
+        }
+    }
+
     /// Numeric code 0..4.
     pub fn code(self) -> u32 {
         match self {

@@ -10,6 +10,8 @@
 //!   file is published; a file is complete iff its `.mcap` exists);
 //! - `episodes-NNNNN.timing.json`: wall-clock seconds of the file (the only
 //!   non-deterministic files besides `summary.json`);
+//! - a rerun keeps each existing `.mcap` that [`check_episode_file`] finds
+//!   intact and makes a damaged one again (the same bytes as a clean run);
 //! - `index.json` ([`vtla::episode::DatasetIndex`]) and `summary.json`,
 //!   rebuilt (atomically replaced) whenever every file is complete.
 
@@ -23,6 +25,7 @@ use vtla::episode::format::{DatasetIndex, Domain, FORMAT_VERSION, IndexEntry, sp
 use vtla::palette::Palette;
 
 use super::antmaze::{AntEpisodes, formula_id};
+use super::check::check_episode_file;
 use super::error::{EpisodeWriteError, Result, io};
 use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
@@ -82,7 +85,11 @@ impl Default for AntSettings {
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
 /// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-pub const GENERATOR_REVISION: u32 = 3;
+/// Revision 4: the Panda collision geometry is the convex hulls of franka_ros'
+/// collision meshes, verification keeps 1 mm of clearance, a record keeps only
+/// demonstrations that differ by `MIN_DEMO_DIFFERENCE`, and `table_z` is no
+/// longer a setting.
+pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -129,7 +136,8 @@ impl Default for DatasetConfig {
 }
 
 impl DatasetConfig {
-    /// Checks ranges.
+    /// Checks the versions and the range of every number (the first value
+    /// out of range is an [`EpisodeWriteError::ConfigValue`] naming its key).
     pub fn validate(&self) -> Result<()> {
         let bad = |m: &str| Err(EpisodeWriteError::Config(m.to_owned()));
         if self.format_version != FORMAT_VERSION {
@@ -140,35 +148,7 @@ impl DatasetConfig {
                 "generator_revision must be the current one (a dataset made by another datagen revision cannot be extended)",
             );
         }
-        if self.records == 0 {
-            return bad("records must be at least 1");
-        }
-        if self.records_per_file == 0 {
-            return bad("records_per_file must be at least 1");
-        }
-        if !(8..=4096).contains(&self.resolution()) {
-            return bad("resolution must be in 8..=4096 pixels");
-        }
-        if self.antmaze.demos_per_record == 0 || self.panda.solver.keep == 0 {
-            return bad("demonstrations per record must be at least 1");
-        }
-        let (gait, follower) = (&self.antmaze.gait, &self.antmaze.follower);
-        // Written so that NaN fails every check.
-        let positive = |x: f64| x > 0.0;
-        let non_negative = |x: f64| x >= 0.0;
-        if !positive(gait.frequency) {
-            return bad("antmaze.gait.frequency must be positive");
-        }
-        let follower_ok = positive(follower.switch_radius)
-            && non_negative(follower.jitter)
-            && non_negative(follower.stop_radius)
-            && positive(follower.slow_radius - follower.stop_radius);
-        if !follower_ok {
-            return bad(
-                "antmaze.follower: need switch_radius > 0, jitter >= 0 and 0 <= stop_radius < slow_radius",
-            );
-        }
-        Ok(())
+        super::config_check::check_numbers(self)
     }
 
     /// The image side in pixels, the domain's default when `resolution` is 0.
@@ -374,6 +354,21 @@ pub fn generate(
     for k in (0..cfg.files()).filter(|k| k % shard.count == shard.index) {
         let path = dir.join(file_name(k));
         let range = cfg.file_records(k);
+        if path.exists() {
+            if let Err(e) = check_episode_file(&path) {
+                // Regenerated from scratch: the same bytes as a clean run.
+                tracing::warn!(file = %file_name(k), error = %e, "damaged episode file; making it again");
+                for p in [
+                    path.clone(),
+                    dir.join(sidecar_name(k)),
+                    dir.join(timing_name(k)),
+                ] {
+                    if p.exists() {
+                        std::fs::remove_file(&p).map_err(io(&p))?;
+                    }
+                }
+            }
+        }
         if path.exists() {
             let side = read_sidecar(dir, k)?;
             progress(Progress::Resumed {
@@ -629,8 +624,8 @@ pub fn read_config(dir: &Path) -> Result<DatasetConfig> {
     toml::from_str(&text).map_err(|e| EpisodeWriteError::Config(format!("{}: {e}", path.display())))
 }
 
-/// `datagen index DIR`: checks that every planned file exists and merges the
-/// sidecars into `index.json` and `summary.json` (both replaced atomically).
+/// `datagen index DIR`: checks that every planned file exists and is intact
+/// ([`check_episode_file`]) and merges the sidecars into `index.json` and `summary.json` (both replaced atomically).
 pub fn build_index(dir: &Path) -> Result<Summary> {
     let cfg = read_config(dir)?;
     let files: Vec<u64> = (0..cfg.files()).collect();
@@ -646,6 +641,9 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
             files: files.len(),
             first: first.clone(),
         });
+    }
+    for &k in &files {
+        check_episode_file(&dir.join(file_name(k)))?;
     }
     let mut entries = Vec::new();
     let mut tallies = Vec::new();
@@ -676,7 +674,10 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
             failure: t.failure,
             rejected_scenes: t.rejected_scenes,
         }),
-        4,
+        &match cfg.domain {
+            Domain::Panda => panda::Family::ALL.map(panda::Family::name),
+            Domain::Antmaze => antmaze::Family::ALL.map(antmaze::Family::name),
+        },
         seconds,
     )
     .with_record_seconds(record_s);

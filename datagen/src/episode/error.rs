@@ -60,6 +60,16 @@ pub enum EpisodeWriteError {
     /// Bad configuration.
     #[error("invalid configuration: {0}")]
     Config(String),
+    /// A configuration value out of its allowed range.
+    #[error("invalid configuration: {key} = {value}: allowed {allowed}")]
+    ConfigValue {
+        /// The key, dotted as in the TOML file (`panda.scene.float_probability`).
+        key: String,
+        /// The value given.
+        value: String,
+        /// The allowed range or values.
+        allowed: String,
+    },
     /// The dataset is incomplete (some files missing) when building the index.
     #[error(
         "{dir}: {missing} of {files} episode files are missing (first: {first}); run the remaining shards first"
@@ -73,6 +83,14 @@ pub enum EpisodeWriteError {
         files: usize,
         /// First missing file.
         first: String,
+    },
+    /// An existing episode file is damaged (truncated, bit-flipped, ...).
+    #[error("{path}: damaged episode file: {reason}")]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, and about where.
+        reason: String,
     },
     /// Reading back an existing file failed.
     #[error(transparent)]

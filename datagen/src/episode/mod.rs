@@ -20,6 +20,8 @@
 //! - [`DatasetConfig`], [`Shard`], [`generate`], [`build_index`].
 
 mod antmaze;
+mod check;
+mod config_check;
 pub mod dataset;
 mod error;
 mod fox;
@@ -28,6 +30,7 @@ mod writer;
 
 pub use crate::panda::panda_aps;
 pub use antmaze::{AntEpisodes, formula_id};
+pub use check::check_episode_file;
 pub use dataset::{
     DatasetConfig, FileIndex, FileTiming, GENERATOR_REVISION, PaletteChoice, Progress, RunReport,
     Shard, build_index, file_name, generate, read_config,

@@ -169,7 +169,11 @@ pub fn generate(
         failure: o.failure.clone(),
         rejected_scenes: u64::from(o.rejected_scenes),
     });
-    let summary =
-        Summary::new(tallies, 4, t0.elapsed().as_secs_f64()).with_record_seconds(record_s);
+    let summary = Summary::new(
+        tallies,
+        &Family::ALL.map(Family::name),
+        t0.elapsed().as_secs_f64(),
+    )
+    .with_record_seconds(record_s);
     Ok((outcomes, summary))
 }

@@ -10,6 +10,7 @@
 //! [`vtla::stl::TaskGraph`] for the model and predicate geometry for the
 //! expert solver and the evaluation.
 
+mod acceptance;
 mod generate;
 mod posture;
 mod scene;
@@ -18,6 +19,7 @@ mod tasks;
 #[cfg(test)]
 mod test_objects;
 
+pub use acceptance::{MIN_DEMO_DIFFERENCE, VERIFY_CLEARANCE, VERIFY_SWEEP};
 pub use generate::{
     PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
 };

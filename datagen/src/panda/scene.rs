@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use rand::Rng;
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
+use vtla::robot::PANDA_TABLE_Z;
 use vtla::scene::{MAX_OBJECTS, ObjectRole, SceneObject, Shape};
 
 /// Scene sampling failures.
@@ -29,12 +30,12 @@ pub enum SceneError {
     },
 }
 
-/// Distributions of the Panda scenes (REFERENCE section 3). Lengths in metres.
+/// Distributions of the Panda scenes (REFERENCE section 3). Lengths in metres;
+/// the table top is at [`PANDA_TABLE_Z`] (not configurable: the collision
+/// table, the solver and the renderer use it too).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SceneConfig {
-    /// Table top height (default: 0.62).
-    pub table_z: f64,
     /// Cube half-size range `a ~ U(lo, hi)` (default: [0.03, 0.05]).
     pub cube_half_size: [f64; 2],
     /// Target centre x range before the `a` inset (default: [0.25, 0.65]).
@@ -53,7 +54,7 @@ pub struct SceneConfig {
     /// Probability that an obstacle floats instead of resting on the table
     /// ("half on the table, half floating"; default: 0.5).
     pub float_probability: f64,
-    /// A floating sphere's centre is at `table_z + r + U(lo, hi)` (default: [0.0, 0.5]).
+    /// A floating sphere's centre is at `PANDA_TABLE_Z + r + U(lo, hi)` (default: [0.0, 0.5]).
     pub float_height: [f64; 2],
     /// Minimum gap `||c1 - c2|| - sqrt(3)(s1 + s2)` between objects (default: 0.01).
     pub min_gap: f64,
@@ -82,7 +83,6 @@ pub struct SceneConfig {
 impl Default for SceneConfig {
     fn default() -> Self {
         SceneConfig {
-            table_z: 0.62,
             cube_half_size: [0.03, 0.05],
             target_x: [0.25, 0.65],
             target_y: [-0.5, 0.5],
@@ -265,7 +265,7 @@ fn sample_target<R: Rng + ?Sized>(
         centre: [
             uniform(rng, xr[0] + a, xr[1] - a),
             uniform(rng, yr[0] + a, yr[1] - a),
-            cfg.table_z + a,
+            PANDA_TABLE_Z + a,
         ],
         size: a,
     }
@@ -285,7 +285,7 @@ fn sample_obstacle<R: Rng + ?Sized>(rng: &mut R, cfg: &SceneConfig, id: u32) -> 
         centre: [
             uniform(rng, cfg.target_x[0] + r, cfg.target_x[1] - r),
             uniform(rng, cfg.target_y[0] + r, cfg.target_y[1] - r),
-            cfg.table_z + r + lift,
+            PANDA_TABLE_Z + r + lift,
         ],
         size: r,
     }

@@ -15,8 +15,10 @@
 //!
 //! Every `check_every` iterations the candidates are *verified*: exact
 //! robustness of the task formula > 0, joint position and velocity limits, and
-//! the swept collision check (obstacles, table, self) between all states. A
-//! verified candidate is frozen; the solve stops once `keep` are verified, or
+//! the swept collision check (obstacles, table, self) between all states, with
+//! [`VERIFY_CLEARANCE`](super::VERIFY_CLEARANCE) to spare. A verified candidate
+//! is frozen and kept when it differs from every kept one
+//! ([`Demonstration::differs_from`]); the solve stops once `keep` are kept, or
 //! after `restarts` fresh rounds.
 //!
 //! Objective per candidate (sums over states `t = 1..64`):
@@ -64,7 +66,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use vtla::robot::{
     Chain, CollisionModel, CollisionOptions, IkOptions, IkSolver, IkTarget, Obstacle,
-    OrientationGoal, PANDA_Q0, Pose, Robot, RobotError, SweepChecker, SweepOptions, panda_base,
+    OrientationGoal, PANDA_Q0, PANDA_TABLE_Z, Pose, Robot, RobotError, SweepChecker, panda_base,
 };
 use vtla::scene::{ObjectRole, SceneObject};
 use vtla::stl::predicate::{PandaGoal, panda_obstacle};
@@ -381,7 +383,7 @@ impl PandaSolver {
             return Err(Rejection::Limits("a control exceeds 1 rad/s".into()));
         }
         let obstacles = Self::obstacles(&task.scene.objects);
-        let sweep = SweepChecker::new(&self.chain, &self.collision, SweepOptions::default());
+        let sweep = SweepChecker::new(&self.chain, &self.collision, super::VERIFY_SWEEP);
         let report = sweep
             .check(&q, &obstacles)
             .map_err(|e| Rejection::Collision(e.to_string()))?;
@@ -973,7 +975,7 @@ impl PandaSolver {
                     let origin = (self.base * frames[l]).translation.vector;
                     let far = match ball {
                         Some((c, r)) => (origin - c).norm() - rl - r > cfg.collision_margin,
-                        None => origin.z - rl - 0.62 > cfg.collision_margin,
+                        None => origin.z - rl - PANDA_TABLE_Z > cfg.collision_margin,
                     };
                     if far {
                         continue;
@@ -1146,7 +1148,11 @@ impl PandaSolver {
                         match verdict {
                             Ok(demo) => {
                                 c.frozen = true;
-                                report.demos.push(demo);
+                                if report.demos.iter().all(|d| d.differs_from(&demo)) {
+                                    report.demos.push(demo);
+                                } else {
+                                    *report.rejections.entry("duplicate".into()).or_insert(0) += 1;
+                                }
                             }
                             Err(why) if it == cfg.iterations || it == 0 => {
                                 let key = if it == 0 {

@@ -103,6 +103,16 @@ impl Family {
     pub fn code(self) -> u8 {
         self as u8
     }
+
+    /// The name (as serialized): `reach_stay`, `and_or`, `sequential`, `until`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::ReachStay => "reach_stay",
+            Family::AndOr => "and_or",
+            Family::Sequential => "sequential",
+            Family::Until => "until",
+        }
+    }
 }
 
 /// Predicate name of target `id`.

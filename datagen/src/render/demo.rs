@@ -15,6 +15,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use vtla::robot::PANDA_TABLE_Z;
 use vtla::scene::{ObjectRole, SceneObject, Shape};
 
 use super::MazeGrid;
@@ -72,7 +73,7 @@ impl DemoScene {
                     id,
                     role: ObjectRole::Target,
                     shape: Shape::Cube,
-                    centre: [x, y, 0.62 + a],
+                    centre: [x, y, PANDA_TABLE_Z + a],
                     size: a,
                 }
             } else {
@@ -81,9 +82,9 @@ impl DemoScene {
                 let y = rng.random_range(-0.5 + r..0.5 - r);
                 let on_table = (objects.len() - n_targets).is_multiple_of(2);
                 let z = if on_table {
-                    0.62 + r
+                    PANDA_TABLE_Z + r
                 } else {
-                    rng.random_range(0.62 + r..1.12 + r)
+                    rng.random_range(PANDA_TABLE_Z + r..PANDA_TABLE_Z + 0.5 + r)
                 };
                 SceneObject {
                     id,

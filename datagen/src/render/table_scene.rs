@@ -7,7 +7,7 @@ use vtla::scene::{SceneObject, Shape};
 use super::{DrawItem, Geometry, draw::translation};
 
 /// Table top height (m).
-pub const TABLE_TOP_Z: f64 = 0.62;
+pub const TABLE_TOP_Z: f64 = vtla::robot::PANDA_TABLE_Z;
 /// Table extent in x (m).
 pub const TABLE_X: [f64; 2] = [0.0, 0.9];
 /// Table extent in y (m).

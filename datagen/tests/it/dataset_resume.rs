@@ -233,3 +233,50 @@ fn antmaze_follower_settings_are_recorded_and_used() {
     inverted.antmaze.follower.stop_radius = inverted.antmaze.follower.slow_radius;
     assert!(inverted.validate().is_err());
 }
+
+/// A truncated or bit-flipped episode file fails `datagen index`, naming the
+/// file, and a rerun makes it again: the directory then holds the bytes of a
+/// clean run.
+#[test]
+fn damaged_episode_files_fail_the_index_and_a_rerun_makes_them_again() {
+    let clean = tempfile::tempdir().unwrap();
+    let mut c = cfg();
+    c.records = 3;
+    assert!(run(clean.path(), &c, 1, Shard::default()).unwrap().complete);
+    let want = files(clean.path());
+    let name = |k: u64| episode::file_name(k);
+    type Damage = fn(&mut Vec<u8>);
+    let damages: [(&str, u64, Damage); 5] = [
+        ("truncated to half", 1, |b| b.truncate(b.len() / 2)),
+        ("last 5 bytes cut", 0, |b| b.truncate(b.len() - 5)),
+        ("a bit flipped in the first chunk", 0, |b| b[200] ^= 0x10),
+        ("a bit flipped in the middle", 1, |b| {
+            let i = b.len() / 2;
+            b[i] ^= 0x01
+        }),
+        ("a bit flipped in the summary", 1, |b| {
+            let i = b.len() - 100;
+            b[i] ^= 0x80
+        }),
+    ];
+    for (what, k, damage) in damages {
+        let dir = tempfile::tempdir().unwrap();
+        for (n, bytes) in &want {
+            std::fs::write(dir.path().join(n), bytes).unwrap();
+        }
+        let path = dir.path().join(name(k));
+        let mut bytes = std::fs::read(&path).unwrap();
+        damage(&mut bytes);
+        std::fs::write(&path, &bytes).unwrap();
+        match build_index(dir.path()) {
+            Err(e @ EpisodeWriteError::Damaged { .. }) => {
+                assert!(e.to_string().contains(&name(k)), "{what}: {e}");
+            }
+            r => panic!("{what}: index gave {r:?}"),
+        }
+        let report = run(dir.path(), &c, 1, Shard::default()).unwrap();
+        assert_eq!(report.files_written, 1, "{what}");
+        assert!(report.complete, "{what}");
+        assert_eq!(files(dir.path()), want, "{what}");
+    }
+}

@@ -12,6 +12,7 @@ mod antmaze_determinism;
 mod antmaze_follower;
 mod antmaze_observation;
 mod antmaze_tasks;
+mod datagen_cli;
 mod dataset_resume;
 mod episode_python;
 mod episode_roundtrip;

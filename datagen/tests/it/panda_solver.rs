@@ -101,7 +101,7 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
             let rho = independent_robustness(r, &d.q);
             assert!(rho > 0.0, "record {} demo robustness {rho}", r.index);
             assert!((rho - d.robustness).abs() < 1e-9);
-            assert!(d.clearance > 0.0);
+            assert!(d.clearance >= panda::VERIFY_CLEARANCE, "{}", d.clearance);
             // And the solver's own full check (limits, swept collisions) agrees.
             let task = PandaTask {
                 family: r.family,
@@ -141,4 +141,61 @@ fn impossible_task_has_no_demonstration() {
     let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
     assert!(report.demos.is_empty());
     assert!(report.rejections.contains_key("robustness"));
+}
+
+/// Verification keeps 1 mm between the arm's collision geometry and anything
+/// else: a ball 1.5 mm from the arm at rest is a collision (1 mm clearance
+/// plus the 1 mm resolution of the swept check), one 2.5 mm away is not.
+#[test]
+fn verification_demands_a_millimetre_of_clearance() {
+    use vtla::robot::{CollisionModel, CollisionOptions, Obstacle, SweepChecker};
+    let robot = Robot::panda().unwrap();
+    let chain = robot.panda_arm_chain().unwrap();
+    let model = CollisionModel::new(&robot, &chain, &CollisionOptions::panda()).unwrap();
+    let frames = chain.fk(&PANDA_Q0).unwrap();
+    let probe = Obstacle::sphere(nalgebra::Point3::new(0.35, 0.3, 1.25), 0.05);
+    let p = model.distance(&frames, &probe).unwrap();
+    assert!(p.distance > 0.05, "{p:?}");
+    let sweep = SweepChecker::new(&chain, &model, panda::VERIFY_SWEEP);
+    for (gap, hit) in [(0.0015, true), (0.0025, false)] {
+        // Straight out from the witness point (against `normal`, which points
+        // from the obstacle to the link) the closest point stays put.
+        let ball = Obstacle::sphere(p.point_on_link - p.normal * (0.05 + gap), 0.05);
+        let d = model.distance(&frames, &ball).unwrap().distance;
+        assert!((d - gap).abs() < 1e-6, "gap {gap}: distance {d}");
+        let r = sweep.check(&[PANDA_Q0, PANDA_Q0], &[ball]).unwrap();
+        assert_eq!(r.first_hit.is_some(), hit, "gap {gap}: {r:?}");
+    }
+}
+
+/// The records of seed 777 (default configuration) that stored the same
+/// trajectory twice (demo 0 = demo 1) keep only demonstrations that differ:
+/// every pair by at least `MIN_DEMO_DIFFERENCE` (0.05 rad) in some joint at
+/// some step.
+#[test]
+fn a_record_keeps_only_demonstrations_that_differ() {
+    assert!(panda::MIN_DEMO_DIFFERENCE >= 0.05);
+    let solver = PandaSolver::new().unwrap();
+    let skeleton = panda::Skeleton::panda_q0().unwrap();
+    let mut demos = 0;
+    for index in [3, 33, 95, 118, 142] {
+        let o = panda::generate_record(&solver, &skeleton, &PandaConfig::default(), 777, index);
+        let Some(r) = o.record else { continue };
+        demos += r.demos.len();
+        for (a, da) in r.demos.iter().enumerate() {
+            for db in &r.demos[a + 1..] {
+                let mut diff: f64 = 0.0;
+                for (qa, qb) in da.q.iter().zip(&db.q) {
+                    for k in 0..7 {
+                        diff = diff.max((qa[k] - qb[k]).abs());
+                    }
+                }
+                assert!(
+                    diff >= panda::MIN_DEMO_DIFFERENCE,
+                    "record {index}: two demonstrations differ by {diff} rad"
+                );
+            }
+        }
+    }
+    assert!(demos >= 5, "only {demos} demonstrations in 5 records");
 }
