@@ -408,7 +408,7 @@ fn franka_hull_excess(erd: &std::path::Path) -> Vec<(String, usize, f64, [f64; 3
     let urdf = erd.join("robots/panda_description/urdf/panda.urdf");
     let reference = Robot::from_urdf_file(
         urdf,
-        &vtla::robot::PackageMap::new().with("example-robot-data", &erd),
+        &vtla::robot::PackageMap::new().with("example-robot-data", erd),
     )
     .unwrap();
     let (robot, _, model) = panda();

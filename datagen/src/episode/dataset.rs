@@ -354,18 +354,18 @@ pub fn generate(
     for k in (0..cfg.files()).filter(|k| k % shard.count == shard.index) {
         let path = dir.join(file_name(k));
         let range = cfg.file_records(k);
-        if path.exists() {
-            if let Err(e) = check_episode_file(&path) {
-                // Regenerated from scratch: the same bytes as a clean run.
-                tracing::warn!(file = %file_name(k), error = %e, "damaged episode file; making it again");
-                for p in [
-                    path.clone(),
-                    dir.join(sidecar_name(k)),
-                    dir.join(timing_name(k)),
-                ] {
-                    if p.exists() {
-                        std::fs::remove_file(&p).map_err(io(&p))?;
-                    }
+        if path.exists()
+            && let Err(e) = check_episode_file(&path)
+        {
+            // Regenerated from scratch: the same bytes as a clean run.
+            tracing::warn!(file = %file_name(k), error = %e, "damaged episode file; making it again");
+            for p in [
+                path.clone(),
+                dir.join(sidecar_name(k)),
+                dir.join(timing_name(k)),
+            ] {
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(io(&p))?;
                 }
             }
         }

@@ -174,7 +174,7 @@ fn verification_demands_a_millimetre_of_clearance() {
 /// some step.
 #[test]
 fn a_record_keeps_only_demonstrations_that_differ() {
-    assert!(panda::MIN_DEMO_DIFFERENCE >= 0.05);
+    const { assert!(panda::MIN_DEMO_DIFFERENCE >= 0.05) };
     let solver = PandaSolver::new().unwrap();
     let skeleton = panda::Skeleton::panda_q0().unwrap();
     let mut demos = 0;
