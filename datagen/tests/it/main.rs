@@ -13,6 +13,7 @@ mod antmaze_follower;
 mod antmaze_observation;
 mod antmaze_tasks;
 mod cli_output;
+mod datagen_cli;
 mod dataset_resume;
 mod episode_python;
 mod episode_roundtrip;
