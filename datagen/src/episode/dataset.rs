@@ -82,7 +82,9 @@ impl Default for AntSettings {
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
 /// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-pub const GENERATOR_REVISION: u32 = 3;
+/// Revision 4: Panda obstacles over the whole table, every object redrawn on
+/// its own (no scene restarts), the obstacle count never redrawn.
+pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -19,12 +19,14 @@ pub enum SceneError {
         /// Obstacles asked for.
         obstacles: usize,
     },
-    /// Rejection sampling gave up.
-    #[error("no valid placement of {objects} objects after {attempts} attempts")]
+    /// A target found no place among the objects placed before it.
+    #[error("target {target} of {targets} found no valid place in {attempts} draws")]
     NoPlacement {
-        /// Objects to place.
-        objects: usize,
-        /// Scene attempts made.
+        /// Index of the target that did not fit (0-based, slot order).
+        target: usize,
+        /// Targets to place.
+        targets: usize,
+        /// Draws made for that target.
         attempts: usize,
     },
 }
@@ -46,6 +48,11 @@ pub struct SceneConfig {
     pub or_target_x: [f64; 2],
     /// y range for targets under OR nodes (default: [-0.70, 0.70]).
     pub or_target_y: [f64; 2],
+    /// Obstacle centre x range before the `r` inset: the whole table with a
+    /// 0.05 m margin, as the reference places them (default: [0.05, 0.85]).
+    pub obstacle_x: [f64; 2],
+    /// Obstacle centre y range before the `r` inset (default: [-0.70, 0.70]).
+    pub obstacle_y: [f64; 2],
     /// Obstacle radius range (default: [0.05, 0.10]).
     pub obstacle_radius: [f64; 2],
     /// Probabilities of 0, 1, ... obstacles (default: [.2, .15, .15, .15, .15, .1, .1]).
@@ -59,8 +66,12 @@ pub struct SceneConfig {
     pub min_gap: f64,
     /// Minimum distance from the arm skeleton at q0, plus `sqrt(3) s` (default: 0.3).
     pub skeleton_clearance: f64,
-    /// Object draws in all before giving up: each object is redrawn up to 100
-    /// times, and the scene restarted when one does not fit (default: 1000).
+    /// Draws per object (TeLoGraF's `n_max_tries`): each object is redrawn
+    /// until it passes the rejection rules against the arm and the objects
+    /// placed before it, up to this many times (default: 1000). A target
+    /// that does not fit fails the scene; an obstacle that does not fit ends
+    /// the obstacles (the scene keeps those placed, as the reference does;
+    /// on the default table this does not happen in practice).
     pub max_attempts: usize,
     /// Redraw the scene of an *unreachable* task (default: true): one whose
     /// formula cannot be satisfied without the goal of a target that the arm
@@ -72,8 +83,8 @@ pub struct SceneConfig {
     /// sphere, where the wrist would have to be inside the sphere). Not a
     /// reference rule: the reference keeps such tasks, its skeleton of points
     /// does not see the contact, and with the real arm geometry about 3% of
-    /// its records are then unsolvable. The redraw keeps the family, and
-    /// nearly always the formula shape and the obstacle count
+    /// its records are then unsolvable. The redraw keeps the family and the
+    /// obstacle count, and nearly always the formula shape
     /// (`PandaTask::sample_checked`). `false` gives the reference
     /// distribution. See `PandaSolver::unreachable_requirement`.
     pub reject_unreachable_tasks: bool,
@@ -88,6 +99,8 @@ impl Default for SceneConfig {
             target_y: [-0.5, 0.5],
             or_target_x: [0.05, 0.85],
             or_target_y: [-0.70, 0.70],
+            obstacle_x: [0.05, 0.85],
+            obstacle_y: [-0.70, 0.70],
             obstacle_radius: [0.05, 0.10],
             obstacle_count_probs: vec![0.2, 0.15, 0.15, 0.15, 0.15, 0.1, 0.1],
             float_probability: 0.5,
@@ -176,8 +189,11 @@ pub struct PandaScene {
 
 impl PandaScene {
     /// Samples `under_or.len()` targets (`under_or[k]`: target `k` is a child of
-    /// an OR node and may use the whole table) and `n_obstacles` obstacles.
-    /// Identities are a uniformly random choice of distinct ids in `0..11`, so an
+    /// an OR node and may use the whole table) and `n_obstacles` obstacles,
+    /// in that order, each redrawn up to [`SceneConfig::max_attempts`] times
+    /// until it passes the rejection rules. Fails only when a target does not
+    /// fit; an obstacle that does not fit ends the obstacles (the scene has
+    /// fewer than `n_obstacles`, as in the reference). Identities are a uniformly random choice of distinct ids in `0..11`, so an
     /// id says nothing about an object's role or place.
     pub fn sample<R: Rng + ?Sized>(
         rng: &mut R,
@@ -195,42 +211,39 @@ impl PandaScene {
         }
         let mut ids: Vec<u32> = (0..MAX_OBJECTS as u32).collect();
         ids.shuffle(rng);
-        let sqrt3 = 3f64.sqrt();
-        // Objects are placed one at a time, each redrawn until it fits among the
-        // ones already placed (up to `OBJECT_TRIES`); a scene whose object does
-        // not fit is restarted, up to `max_attempts` times in all.
-        const OBJECT_TRIES: usize = 100;
-        for _ in 0..cfg.max_attempts.div_ceil(OBJECT_TRIES).max(1) {
-            let mut objects: Vec<SceneObject> = Vec::with_capacity(n);
-            'objects: for k in 0..n {
-                for _ in 0..OBJECT_TRIES {
-                    let obj = if k < under_or.len() {
-                        sample_target(rng, cfg, ids[k], under_or[k])
-                    } else {
-                        sample_obstacle(rng, cfg, ids[k])
-                    };
-                    let c = Vector3::from(obj.centre);
-                    let clear_arm =
-                        skeleton.distance(&c) >= cfg.skeleton_clearance + sqrt3 * obj.size;
-                    let clear_others = objects.iter().all(|o| {
-                        (Vector3::from(o.centre) - c).norm() - sqrt3 * (o.size + obj.size)
-                            >= cfg.min_gap
-                    });
-                    if clear_arm && clear_others {
-                        objects.push(obj);
-                        continue 'objects;
-                    }
-                }
-                break;
-            }
-            if objects.len() == n {
-                return Ok(PandaScene { objects });
-            }
+        let tries = cfg.max_attempts.max(1);
+        let mut objects: Vec<SceneObject> = Vec::with_capacity(n);
+        // Objects are placed one at a time, each redrawn until it fits among
+        // the ones already placed (TeLoGraF's procedure): an object's draw
+        // never depends on the objects that come after it.
+        for (k, &under) in under_or.iter().enumerate() {
+            let drawn = (0..tries)
+                .map(|_| sample_target(rng, cfg, ids[k], under))
+                .find(|obj| fits(cfg, skeleton, &objects, obj));
+            let Some(obj) = drawn else {
+                return Err(SceneError::NoPlacement {
+                    target: k,
+                    targets: under_or.len(),
+                    attempts: tries,
+                });
+            };
+            objects.push(obj);
         }
-        Err(SceneError::NoPlacement {
-            objects: n,
-            attempts: cfg.max_attempts,
-        })
+        for (placed, &id) in ids[under_or.len()..n].iter().enumerate() {
+            let drawn = (0..tries)
+                .map(|_| sample_obstacle(rng, cfg, id))
+                .find(|obj| fits(cfg, skeleton, &objects, obj));
+            let Some(obj) = drawn else {
+                tracing::debug!(
+                    placed,
+                    asked = n_obstacles,
+                    "an obstacle found no place; the scene keeps fewer"
+                );
+                break;
+            };
+            objects.push(obj);
+        }
+        Ok(PandaScene { objects })
     }
 
     /// The targets, in slot order.
@@ -244,6 +257,17 @@ impl PandaScene {
             .iter()
             .filter(|o| o.role == ObjectRole::Obstacle)
     }
+}
+
+/// The rejection rules: `obj` keeps `skeleton_clearance + sqrt(3) s` from the
+/// arm skeleton and a gap of `min_gap` from every object in `placed`.
+fn fits(cfg: &SceneConfig, skeleton: &Skeleton, placed: &[SceneObject], obj: &SceneObject) -> bool {
+    let sqrt3 = 3f64.sqrt();
+    let c = Vector3::from(obj.centre);
+    skeleton.distance(&c) >= cfg.skeleton_clearance + sqrt3 * obj.size
+        && placed.iter().all(|o| {
+            (Vector3::from(o.centre) - c).norm() - sqrt3 * (o.size + obj.size) >= cfg.min_gap
+        })
 }
 
 fn sample_target<R: Rng + ?Sized>(
@@ -283,8 +307,8 @@ fn sample_obstacle<R: Rng + ?Sized>(rng: &mut R, cfg: &SceneConfig, id: u32) -> 
         role: ObjectRole::Obstacle,
         shape: Shape::Sphere,
         centre: [
-            uniform(rng, cfg.target_x[0] + r, cfg.target_x[1] - r),
-            uniform(rng, cfg.target_y[0] + r, cfg.target_y[1] - r),
+            uniform(rng, cfg.obstacle_x[0] + r, cfg.obstacle_x[1] - r),
+            uniform(rng, cfg.obstacle_y[0] + r, cfg.obstacle_y[1] - r),
             cfg.table_z + r + lift,
         ],
         size: r,

@@ -21,8 +21,11 @@
 //! spheres). Choices where the reference is silent: families are drawn
 //! uniformly; letters of a pattern and leaves are distinct targets; when
 //! targets + obstacles would exceed the 11 identities the obstacle count is
-//! capped at `11 - targets`; a draw whose scene cannot be placed is redrawn
-//! (obstacle count first, then the template).
+//! capped at `11 - targets`; a draw whose targets cannot be placed (an object
+//! is redrawn up to `max_attempts` times, `SceneConfig`) gets a new template
+//! of the same family and keeps its obstacle count (the reference drops such
+//! a record). The obstacle count is drawn once per record: an obstacle that
+//! finds no place ends the obstacles, as in the reference.
 
 use std::collections::BTreeMap;
 
@@ -35,12 +38,10 @@ use vtla::stl::{ApInfo, ApTable, ApType, Formula, TaskGraph};
 
 use super::scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 
-/// Templates drawn per record before giving up on placing its scene.
+/// Templates drawn per record before giving up on placing its targets.
 const TEMPLATE_TRIES: usize = 10;
-/// Obstacle counts drawn per template.
-const OBSTACLE_TRIES: usize = 10;
-/// Placements drawn per obstacle count while a scene check rejects them.
-const CHECK_TRIES: usize = 10;
+/// Placements drawn per template while a task check rejects them.
+const CHECK_TRIES: usize = 100;
 
 /// Horizon in steps (trajectories have `HORIZON + 1` states).
 pub const HORIZON: u32 = 64;
@@ -302,14 +303,13 @@ impl PandaTask {
 
     /// Samples a task of `family` that also passes `accept` (the datagen
     /// pipeline passes the unreachable-task rule, [`super::sample_record_task`]).
-    /// A rejected task is redrawn with the same template and obstacle count
-    /// (up to `CHECK_TRIES` placements; then, like a placement that does not
-    /// fit, with a new obstacle count, and after `OBSTACLE_TRIES` counts with
-    /// a new template of the same family), so the check shifts the family
-    /// distribution not at all and the formula-shape and obstacle-count
-    /// distributions little. With an `accept` that takes every task this
-    /// draws exactly what [`Self::sample`] draws (and what the sampler drew
-    /// before the check existed; pinned by a test).
+    /// The obstacle count is drawn once, after the first template. A rejected
+    /// task is redrawn with the same template and obstacle count (up to
+    /// `CHECK_TRIES` placements, then with a new template of the same
+    /// family, like a draw whose targets do not fit), so the check shifts
+    /// the family and obstacle-count distributions not at all and the
+    /// formula-shape distribution little. With an `accept` that takes every
+    /// task this draws exactly what [`Self::sample`] draws.
     pub fn sample_checked<R: Rng + ?Sized>(
         rng: &mut R,
         cfg: &SceneConfig,
@@ -318,34 +318,28 @@ impl PandaTask {
         accept: impl Fn(&PandaTask) -> bool,
     ) -> Result<CheckedTask, TaskError> {
         let family = family.unwrap_or_else(|| Family::ALL[rng.random_range(0..4)]);
-        // Dense draws (up to 8 targets plus obstacles) may not fit on the table
-        // under the clearance rules: redraw the obstacle count, then the whole
-        // template. This biases the dataset slightly towards scenes that fit,
-        // as any rejection sampler does.
         let mut last_err = None;
         let mut rejected_scenes = 0u32;
+        let mut drawn_count = None;
         for _ in 0..TEMPLATE_TRIES {
             let tpl = template(rng, family);
-            for _ in 0..OBSTACLE_TRIES {
-                let n_obstacles = cfg
-                    .sample_obstacle_count(rng)
-                    .min(MAX_OBJECTS.saturating_sub(tpl.under_or.len()));
-                for _ in 0..CHECK_TRIES {
-                    match PandaScene::sample(rng, cfg, skeleton, &tpl.under_or, n_obstacles) {
-                        Ok(scene) => {
-                            let task = tpl.task(family, scene);
-                            if accept(&task) {
-                                return Ok(CheckedTask {
-                                    task,
-                                    rejected_scenes,
-                                });
-                            }
-                            rejected_scenes += 1;
+            let count = *drawn_count.get_or_insert_with(|| cfg.sample_obstacle_count(rng));
+            let n_obstacles = count.min(MAX_OBJECTS.saturating_sub(tpl.under_or.len()));
+            for _ in 0..CHECK_TRIES {
+                match PandaScene::sample(rng, cfg, skeleton, &tpl.under_or, n_obstacles) {
+                    Ok(scene) => {
+                        let task = tpl.task(family, scene);
+                        if accept(&task) {
+                            return Ok(CheckedTask {
+                                task,
+                                rejected_scenes,
+                            });
                         }
-                        Err(e) => {
-                            last_err = Some(e);
-                            break;
-                        }
+                        rejected_scenes += 1;
+                    }
+                    Err(e) => {
+                        last_err = Some(e);
+                        break;
                     }
                 }
             }
@@ -357,7 +351,8 @@ impl PandaTask {
         }
         Err(TaskError::Scene(last_err.unwrap_or(
             SceneError::NoPlacement {
-                objects: 0,
+                target: 0,
+                targets: 0,
                 attempts: 0,
             },
         )))

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use vtla::scene::{ObjectRole, Shape};
 use vtla::stl::{Formula, NodeType};
 use vtla_datagen::panda::{
-    Family, PandaSolver, PandaTask, SceneConfig, Skeleton, sample_record_task,
+    Family, PandaScene, PandaSolver, PandaTask, SceneConfig, Skeleton, sample_record_task,
 };
 use vtla_datagen::seed::record_rng;
 
@@ -199,7 +199,8 @@ fn scenes_obey_placement_rules() {
                     assert!((0.05..=0.10).contains(&a.size));
                     let z = a.centre[2] - 0.62 - a.size;
                     assert!((-1e-12..=0.5).contains(&z), "{z}");
-                    assert!(a.centre[0] >= 0.25 + a.size && a.centre[0] <= 0.65 - a.size);
+                    assert!(a.centre[0] >= 0.05 + a.size && a.centre[0] <= 0.85 - a.size);
+                    assert!(a.centre[1].abs() <= 0.70 - a.size);
                 }
                 _ => panic!("unexpected role"),
             }
@@ -304,11 +305,12 @@ fn a_task_check_redraws_the_placement_and_keeps_template_and_obstacle_count() {
     assert!(err.to_string().contains("failed the task check"), "{err}");
 }
 
-/// Record 189 of seed 0 draws, under the reference rules, an until task that
-/// requires a cube (O10) under a floating sphere (O3) whose every goal
-/// posture puts the wrist into the sphere (an independent sampler,
-/// `examples/panda_reach_static.rs`, finds none of 2,400 goal postures
-/// clear; the other targets are clear). The pipeline's sampler redraws that
+/// Record 1715 of seed 2718 draws, under the reference rules, an until task
+/// that requires a cube (O1) under a floating sphere (O9) whose every goal
+/// posture puts the arm into the sphere (an independent sampler,
+/// `examples/panda_reach_static.rs 2718 1715 2400`, finds none of 1,867 goal
+/// postures collision-free; 1,948 of 2,162 and 1,986 of 2,080 for the other
+/// two targets). The pipeline's sampler redraws that
 /// scene unless
 /// `reject_unreachable_tasks` is off, and then draws exactly the reference task.
 #[test]
@@ -319,26 +321,186 @@ fn record_tasks_redraw_unreachable_tasks_unless_told_not_to() {
         reject_unreachable_tasks: false,
         ..SceneConfig::default()
     };
-    let plain = PandaTask::sample(&mut record_rng(0, 189), &reference, &skeleton, None).unwrap();
-    // As the sampler drew it before the rule existed (commit b239341).
+    let plain =
+        PandaTask::sample(&mut record_rng(2718, 1715), &reference, &skeleton, None).unwrap();
     assert_eq!(
         plain.text(),
-        "(!goal_O5 U[0,64] goal_O10 & !goal_O7 U[0,64] goal_O2 & F[0,64] goal_O5 & F[0,64] goal_O7) & G[0,64] !obs_O4 & G[0,64] !obs_O0 & G[0,64] !obs_O3"
+        "(!goal_O1 U[0,64] goal_O2 & !goal_O2 U[0,64] goal_O7 & F[0,64] goal_O1) & G[0,64] !obs_O9"
     );
     assert_eq!(plain.family, Family::Until);
-    assert!(plain.formula.requires("goal_O10"), "{}", plain.text());
-    assert_eq!(solver.unreachable_requirement(&plain), Some(vec![10]));
-    let off = sample_record_task(&solver, &skeleton, &reference, &mut record_rng(0, 189)).unwrap();
+    assert!(plain.formula.requires("goal_O1"), "{}", plain.text());
+    assert_eq!(solver.unreachable_requirement(&plain), Some(vec![1]));
+    let off =
+        sample_record_task(&solver, &skeleton, &reference, &mut record_rng(2718, 1715)).unwrap();
     assert_eq!((&off.task, off.rejected_scenes), (&plain, 0));
 
     let on = sample_record_task(
         &solver,
         &skeleton,
         &SceneConfig::default(),
-        &mut record_rng(0, 189),
+        &mut record_rng(2718, 1715),
     )
     .unwrap();
     assert!(on.rejected_scenes >= 1);
     assert_eq!(solver.unreachable_requirement(&on.task), None);
     assert_eq!(anonymous(&on.task.formula), anonymous(&plain.formula));
+}
+
+/// Two-sample Kolmogorov-Smirnov statistic `sup |F_a - F_b|`.
+fn ks_statistic(mut a: Vec<f64>, mut b: Vec<f64>) -> f64 {
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    let (mut i, mut j, mut d) = (0, 0, 0f64);
+    while i < a.len() && j < b.len() {
+        let x = a[i].min(b[j]);
+        while i < a.len() && a[i] <= x {
+            i += 1;
+        }
+        while j < b.len() && b[j] <= x {
+            j += 1;
+        }
+        d = d.max((i as f64 / a.len() as f64 - j as f64 / b.len() as f64).abs());
+    }
+    d
+}
+
+/// A lone obstacle drawn by the scene sampler is distributed as the
+/// reference's rejection sampler (written out here from the reference text)
+/// draws it: r ~ U(0.05, 0.10), on the table or floating at
+/// z ~ U(0.62 + r, 1.12 + r) with p = 0.5, x ~ U(0.05 + r, 0.85 - r),
+/// y ~ U(-0.70 + r, 0.70 - r), redrawn until it is 0.3 + sqrt(3) r from the
+/// arm skeleton at q0. Two-sample KS tests on x, y, z and r at alpha = 0.001;
+/// obstacles drawn inside the targets' rectangle ([0.25 + r, 0.65 - r] x
+/// [-0.5 + r, 0.5 - r]) fail the x and y tests by far.
+#[test]
+fn a_lone_obstacle_follows_the_reference_rejection_sampler() {
+    use rand::{Rng, SeedableRng};
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let n = 4000;
+    let mut ours: [Vec<f64>; 4] = Default::default();
+    for i in 0..n {
+        let scene = PandaScene::sample(&mut record_rng(31, i), &cfg, &skeleton, &[], 1).unwrap();
+        let o = &scene.objects[0];
+        for (k, v) in [o.centre[0], o.centre[1], o.centre[2], o.size]
+            .into_iter()
+            .enumerate()
+        {
+            ours[k].push(v);
+        }
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(77);
+    let mut reference: [Vec<f64>; 4] = Default::default();
+    while reference[0].len() < n as usize {
+        let r = rng.random_range(0.05..0.10);
+        let z = if rng.random_bool(0.5) {
+            rng.random_range(0.62 + r..1.12 + r)
+        } else {
+            0.62 + r
+        };
+        let x = rng.random_range(0.05 + r..0.85 - r);
+        let y = rng.random_range(-0.70 + r..0.70 - r);
+        if skeleton.distance(&Vector3::new(x, y, z)) >= 0.3 + 3f64.sqrt() * r {
+            for (k, v) in [x, y, z, r].into_iter().enumerate() {
+                reference[k].push(v);
+            }
+        }
+    }
+    // c(0.001) = 1.949 for the two-sample KS test.
+    let critical = 1.949 * (2.0 / n as f64).sqrt();
+    for (k, name) in ["x", "y", "z", "r"].iter().enumerate() {
+        let d = ks_statistic(ours[k].clone(), reference[k].clone());
+        assert!(d < critical, "{name}: KS {d:.4} >= {critical:.4}");
+    }
+    // Outside the targets' rectangle: more than a tenth of the centres lie at |y| > 0.5.
+    let wide = ours[1].iter().filter(|y| y.abs() > 0.5).count() as f64 / n as f64;
+    assert!(wide > 0.1, "{wide}");
+}
+
+/// Objects are placed one at a time, each redrawn until it fits (up to
+/// `max_attempts` draws), and never restarted: the targets of a scene are
+/// the same whatever number of obstacles follows them, and the first `k`
+/// obstacles are the same whether `k` or more are asked for. Whole-scene
+/// restarts, which redraw the earlier objects when a later one does not
+/// fit, break both in crowded scenes.
+#[test]
+fn objects_are_redrawn_one_at_a_time_without_scene_restarts() {
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let under_or = [false; 4];
+    let mut compared = 0;
+    for i in 0..1500 {
+        let Ok(bare) = PandaScene::sample(&mut record_rng(41, i), &cfg, &skeleton, &under_or, 0)
+        else {
+            continue;
+        };
+        let three =
+            PandaScene::sample(&mut record_rng(41, i), &cfg, &skeleton, &under_or, 3).unwrap();
+        let six =
+            PandaScene::sample(&mut record_rng(41, i), &cfg, &skeleton, &under_or, 6).unwrap();
+        assert_eq!(three.objects[..4], bare.objects[..], "record {i}");
+        assert_eq!(six.objects[..7], three.objects[..], "record {i}");
+        // On the whole table six obstacles always find a place.
+        assert_eq!(six.obstacles().count(), 6, "record {i}");
+        compared += 1;
+    }
+    assert!(compared > 1400, "{compared}");
+}
+
+/// An obstacle that finds no place ends the obstacles (the scene keeps the
+/// targets and the obstacles placed before it) instead of failing the
+/// scene; a target that finds none fails it, naming the target.
+#[test]
+fn an_obstacle_without_a_place_ends_the_obstacles_and_a_target_fails_the_scene() {
+    let skeleton = Skeleton::panda_q0().unwrap();
+    // Spheres too big for any place 0.3 + sqrt(3) r from the arm.
+    let cfg = SceneConfig {
+        obstacle_radius: [0.4, 0.4],
+        max_attempts: 50,
+        ..SceneConfig::default()
+    };
+    let scene = PandaScene::sample(&mut record_rng(1, 0), &cfg, &skeleton, &[false; 2], 3).unwrap();
+    assert_eq!((scene.targets().count(), scene.obstacles().count()), (2, 0));
+    let cfg = SceneConfig {
+        // At the arm's base column, which no cube clears by 0.3 m.
+        target_x: [0.0, 0.2],
+        target_y: [-0.1, 0.1],
+        max_attempts: 50,
+        ..SceneConfig::default()
+    };
+    let err = PandaScene::sample(&mut record_rng(1, 0), &cfg, &skeleton, &[false], 0).unwrap_err();
+    assert!(err.to_string().contains("target 0 of 1"), "{err}");
+}
+
+/// The obstacle count follows the reference probabilities
+/// [.2, .15, .15, .15, .15, .1, .1]: it is drawn once per record and never
+/// redrawn because a scene did not fit. Tasks with at most 5 targets (so
+/// the cap at 11 identities never binds); 60,000 records: a chi-square test
+/// (6 degrees of freedom, alpha = 0.001: 22.46) and six obstacles in
+/// 10% +- 0.4% (3.3 binomial sigma) of the records.
+#[test]
+fn obstacle_counts_follow_the_reference_probabilities() {
+    let cfg = SceneConfig::default();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let p = [0.2, 0.15, 0.15, 0.15, 0.15, 0.1, 0.1];
+    let mut counts = [0u64; 7];
+    for i in 0..60_000 {
+        let t = PandaTask::sample(&mut record_rng(2718, i), &cfg, &skeleton, None).unwrap();
+        if t.scene.targets().count() <= 5 {
+            counts[t.scene.obstacles().count()] += 1;
+        }
+    }
+    let total: u64 = counts.iter().sum();
+    assert!(total > 50_000, "{total}");
+    let chi2: f64 = counts
+        .iter()
+        .zip(p)
+        .map(|(&c, p)| {
+            let e = p * total as f64;
+            (c as f64 - e).powi(2) / e
+        })
+        .sum();
+    assert!(chi2 < 22.46, "chi2 {chi2}, counts {counts:?}");
+    let six = counts[6] as f64 / total as f64;
+    assert!((six - 0.1).abs() < 0.004, "six obstacles in {six}");
 }
