@@ -81,26 +81,36 @@ pub struct IndexArgs {
     pub dir: PathBuf,
 }
 
+/// The configuration of a `--config FILE.toml` (or the defaults) with
+/// `--domain` applied; an error when neither names a domain.
+pub fn load_config(
+    config: Option<&std::path::Path>,
+    domain: Option<Domain>,
+) -> anyhow::Result<DatasetConfig> {
+    let mut cfg = match config {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            toml::from_str::<DatasetConfig>(&text)
+                .with_context(|| format!("parsing {}", p.display()))?
+        }
+        None => DatasetConfig::default(),
+    };
+    match (domain, config) {
+        (Some(Domain::Panda), _) => cfg.domain = EpisodeDomain::Panda,
+        (Some(Domain::Antmaze), _) => cfg.domain = EpisodeDomain::Antmaze,
+        (None, None) => {
+            bail!("no --domain given and no --config naming one (try --domain panda, or --help)")
+        }
+        (None, Some(_)) => {}
+    }
+    Ok(cfg)
+}
+
 impl GenerateArgs {
     /// Resolves file values and flags into a validated configuration.
     fn resolve(&self) -> anyhow::Result<(DatasetConfig, PathBuf)> {
-        let mut cfg = match &self.config {
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                toml::from_str::<DatasetConfig>(&text)
-                    .with_context(|| format!("parsing {}", p.display()))?
-            }
-            None => DatasetConfig::default(),
-        };
-        match (self.domain, &self.config) {
-            (Some(Domain::Panda), _) => cfg.domain = EpisodeDomain::Panda,
-            (Some(Domain::Antmaze), _) => cfg.domain = EpisodeDomain::Antmaze,
-            (None, None) => {
-                bail!("no subcommand and no --domain given (try --domain panda, or --help)")
-            }
-            (None, Some(_)) => {}
-        }
+        let mut cfg = load_config(self.config.as_deref(), self.domain)?;
         let Some(out) = self.out.clone() else {
             bail!("--out DIR is required for dataset generation");
         };

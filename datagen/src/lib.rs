@@ -12,6 +12,8 @@
 //!   follower, A* planner, four task families with calibrated, verified formulas.
 //! - [`episode`]: MCAP episode writer, dataset driver (sharding, resume,
 //!   index); read back with [`vtla::episode`].
+//! - [`task_list`]: the sampled scene and task of every record, as
+//!   `datagen tasks` lists them (no solving, simulating or rendering).
 //! - [`seed`]: per-record RNGs, the determinism contract ([`seed::record_rng`]).
 //! - [`render`]: headless wgpu renderer (Panda camera views), AntMaze semantic
 //!   rasters and contact sheets; cameras and palettes come from `vtla`.
@@ -22,3 +24,4 @@ pub mod panda;
 pub mod render;
 pub mod seed;
 pub mod summary;
+pub mod task_list;

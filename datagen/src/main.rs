@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod generate_cmd;
 mod render_cmd;
 mod robot_cmd;
+mod tasks_cmd;
 
 /// Generate vtla datasets: MCAP episodes, dataset index and summary.
 #[derive(Debug, Parser)]
@@ -32,6 +33,8 @@ enum Command {
     Index(generate_cmd::IndexArgs),
     /// Load a URDF and print its summary, or forward kinematics as JSON.
     Robot(robot_cmd::RobotArgs),
+    /// List the sampled scene and task of every record as JSON lines (no solving or rendering).
+    Tasks(tasks_cmd::TasksArgs),
 }
 
 fn run(args: Args) -> anyhow::Result<()> {
@@ -46,6 +49,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         Some(Command::Render(a)) => render_cmd::run(a),
         Some(Command::Index(a)) => generate_cmd::run_index(a),
         Some(Command::Robot(a)) => robot_cmd::run(a),
+        Some(Command::Tasks(a)) => tasks_cmd::run(a),
         None => generate_cmd::run(args.generate),
     }
 }

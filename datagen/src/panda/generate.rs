@@ -77,6 +77,16 @@ pub fn sample_record_task<R: rand::Rng + ?Sized>(
     })
 }
 
+/// The failure key of a record whose task could not be drawn (stable for the
+/// summary's counts, the message with its numbers goes to the log) and the
+/// scenes the unreachable-task rule rejected before it gave up.
+pub fn task_failure(e: &TaskError) -> (String, u32) {
+    match e {
+        TaskError::Rejected { scenes } => ("scene_rejected".to_owned(), *scenes),
+        e => (format!("scene: {e}"), 0),
+    }
+}
+
 /// Makes record `index`.
 pub fn generate_record(
     solver: &PandaSolver,
@@ -89,13 +99,8 @@ pub fn generate_record(
     let (task, rejected_scenes) = match sample_record_task(solver, skeleton, &cfg.scene, &mut rng) {
         Ok(t) => (t.task, t.rejected_scenes),
         Err(e) => {
-            // A stable reason for the summary's failure counts; the message
-            // with its numbers goes to the log.
             tracing::debug!(index, error = %e, "no task");
-            let (failure, rejected_scenes) = match e {
-                TaskError::Rejected { scenes } => ("scene_rejected".to_owned(), scenes),
-                e => (format!("scene: {e}"), 0),
-            };
+            let (failure, rejected_scenes) = task_failure(&e);
             return PandaOutcome {
                 index,
                 family: None,

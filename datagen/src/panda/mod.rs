@@ -20,6 +20,7 @@ mod test_objects;
 
 pub use generate::{
     PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
+    task_failure,
 };
 pub use posture::GoalAccess;
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};

@@ -22,3 +22,4 @@ mod render_projection;
 mod robot_cli;
 #[path = "../../../tests/it/shared.rs"]
 mod shared;
+mod task_list;
