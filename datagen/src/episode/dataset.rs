@@ -92,6 +92,8 @@ impl Default for AntSettings {
 /// collision meshes, verification keeps 1 mm of clearance, a record keeps only
 /// demonstrations that differ by `MIN_DEMO_DIFFERENCE`, and `table_z` is no
 /// longer a setting.
+/// Revision 4: Panda obstacles over the whole table, every object redrawn on
+/// its own (no scene restarts), the obstacle count never redrawn.
 pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
