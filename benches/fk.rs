@@ -11,8 +11,8 @@
 //! `panda_link8` ([`Chain::frame_jacobian`]): the work of pinocchio's
 //! `forwardKinematics` + `updateFramePlacements` + `computeJointJacobians` +
 //! `getFrameJacobian`. Configurations are a fixed deterministic sweep.
-//! Also timed: the batch over 1024 configurations with rayon, and one arm vs
-//! sphere distance query.
+//! Also timed: [`Chain::fk_batch`] over 1024 configurations with rayon and on
+//! one thread (its serial path), and one arm vs sphere distance query.
 
 #![allow(clippy::expect_used, clippy::unwrap_used, missing_docs)]
 
@@ -78,8 +78,24 @@ fn plain() {
             acc += fk_jac(&chain, q, &mut frames, link8);
         }
     }) / BATCH as f64;
-    let batch = time(10, &mut || {
-        let r = chain.fk_batch(&qs).unwrap();
+    let batch_time = |acc: &mut f64| {
+        time(10, &mut || {
+            let r = chain.fk_batch(&qs).unwrap();
+            *acc += r.get(0).unwrap()[link8].translation.x;
+        }) / BATCH as f64
+    };
+    let batch = batch_time(&mut acc);
+    // The same batch on one thread: the serial path of `fk_batch`.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let batch_serial = one.install(|| batch_time(&mut acc));
+    // For comparison: one rayon task and one allocation per configuration
+    // (what `fk_batch` did before it batched by chunks).
+    let per_config = time(10, &mut || {
+        use rayon::prelude::*;
+        let r: Vec<Vec<Pose>> = qs.par_iter().map(|q| chain.fk(q).unwrap()).collect();
         acc += r[0][link8].translation.x;
     }) / BATCH as f64;
     black_box(acc);
@@ -88,6 +104,15 @@ fn plain() {
     println!(
         "vtla fk_batch_rayon_ns_per_config {:.1} threads {}",
         batch * 1e9,
+        rayon::current_num_threads()
+    );
+    println!(
+        "vtla fk_batch_serial_ns_per_config {:.1} threads 1",
+        batch_serial * 1e9
+    );
+    println!(
+        "vtla fk_par_iter_per_config_ns_per_config {:.1} threads {}",
+        per_config * 1e9,
         rayon::current_num_threads()
     );
 }

@@ -37,6 +37,40 @@ enum Motion {
     Prismatic { axis: Vec3, src: Source },
 }
 
+/// Configurations per parallel task of [`Chain::fk_batch`] (about 50 us of
+/// work each).
+pub const FK_BATCH_CHUNK: usize = 256;
+
+/// Link frames of many configurations ([`Chain::fk_batch`]), stored flat:
+/// configuration `i` owns `frames[i * links..(i + 1) * links]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FkBatch {
+    links: usize,
+    frames: Vec<Pose>,
+}
+
+impl FkBatch {
+    /// Number of configurations.
+    pub fn len(&self) -> usize {
+        self.frames.len().checked_div(self.links).unwrap_or(0)
+    }
+
+    /// Whether the batch holds no configuration.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The link frames of configuration `i` (`None` past the end).
+    pub fn get(&self, i: usize) -> Option<&[Pose]> {
+        self.frames.get(i * self.links..(i + 1) * self.links)
+    }
+
+    /// The link frames of each configuration, in order.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &[Pose]> + '_ {
+        (0..self.len()).map(|i| &self.frames[i * self.links..(i + 1) * self.links])
+    }
+}
+
 /// Compiled kinematic tree. Link frames are in the URDF root frame, indexed
 /// like [`Robot::links`]; `q` holds one value per degree of freedom
 /// ([`Chain::dof_names`]).
@@ -251,9 +285,37 @@ impl Chain {
         Ok(())
     }
 
-    /// FK of many configurations in parallel (rayon); result `[config][link]`.
-    pub fn fk_batch<Q: AsRef<[Real]> + Sync>(&self, qs: &[Q]) -> Result<Vec<Vec<Pose>>> {
-        qs.par_iter().map(|q| self.fk(q.as_ref())).collect()
+    /// FK of many configurations into one flat buffer ([`FkBatch`]; frames of
+    /// configuration `i`: `batch.get(i)`). Batches of at least
+    /// `2 * FK_BATCH_CHUNK` configurations run in parallel (rayon), in chunks
+    /// of `FK_BATCH_CHUNK` so that each task outweighs rayon's scheduling;
+    /// smaller ones, and any batch in a one-thread pool, run serially (one
+    /// configuration takes ~0.2 us: a task per configuration costs more than
+    /// it computes). The frames are those of [`fk`](Self::fk) whatever the
+    /// path.
+    pub fn fk_batch<Q: AsRef<[Real]> + Sync>(&self, qs: &[Q]) -> Result<FkBatch> {
+        for q in qs {
+            self.check_len(q.as_ref())?;
+        }
+        let links = self.num_links();
+        let mut frames = vec![Pose::identity(); qs.len() * links];
+        if links == 0 {
+            return Ok(FkBatch { links, frames });
+        }
+        let run = |(qs, out): (&[Q], &mut [Pose])| -> Result<()> {
+            for (q, f) in qs.iter().zip(out.chunks_exact_mut(links)) {
+                self.fk_into(q.as_ref(), f)?;
+            }
+            Ok(())
+        };
+        if qs.len() < 2 * FK_BATCH_CHUNK || rayon::current_num_threads() < 2 {
+            run((qs, &mut frames))?;
+        } else {
+            qs.par_chunks(FK_BATCH_CHUNK)
+                .zip(frames.par_chunks_mut(FK_BATCH_CHUNK * links))
+                .try_for_each(run)?;
+        }
+        Ok(FkBatch { links, frames })
     }
 
     /// Jacobian (3 x dof) of the world velocity of a point rigidly attached to

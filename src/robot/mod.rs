@@ -49,7 +49,8 @@
 //! `model.self_distance(&frames)`; per trajectory
 //! `SweepChecker::new(&chain, &model, SweepOptions::default()).check(&qs, &obstacles)`
 //! and `chain.check_trajectory(&qs, 0.05)` (position and velocity limits).
-//! Many configurations: `chain.fk_batch(&qs)` (rayon). Renderer / MCAP: iterate
+//! Many configurations: `chain.fk_batch(&qs)` (one flat [`FkBatch`]; rayon
+//! over chunks of [`FK_BATCH_CHUNK`] configurations, serial below two chunks). Renderer / MCAP: iterate
 //! `robot.links[i].visuals` (origin in the link frame, [`Geometry`], colour via
 //! [`Visual::colour_of`]) and place them at `panda_base() * frames[i]`.
 //!
@@ -118,7 +119,7 @@ mod rapier_arm;
 mod sweep;
 mod urdf;
 
-pub use chain::Chain;
+pub use chain::{Chain, FK_BATCH_CHUNK, FkBatch};
 pub use collision::{CollisionModel, CollisionOptions, Proximity, SelfProximity};
 pub use error::{Result, RobotError};
 pub use geometry::{Collision, Geometry, Material, MeshData, MeshPart, Rgba, Visual};

@@ -10,7 +10,9 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
-use vtla::robot::{PANDA_Q0, PackageMap, Pose, Robot, panda_base, pose_to_row_major};
+use vtla::robot::{
+    FK_BATCH_CHUNK, PANDA_Q0, PackageMap, Pose, Robot, panda_base, pose_to_row_major,
+};
 
 fn golden() -> Value {
     let p =
@@ -196,12 +198,25 @@ fn fk_batch_equals_single_fk() {
     let robot = Robot::panda().unwrap();
     let chain = robot.panda_arm_chain().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let qs: Vec<Vec<f64>> = (0..64).map(|_| random_q(&mut rng, &chain)).collect();
-    let batch = chain.fk_batch(&qs).unwrap();
-    for (q, frames) in qs.iter().zip(&batch) {
-        let single: Vec<Pose> = chain.fk(q).unwrap();
-        assert_eq!(&single, frames);
+    // Serial (below two chunks) and parallel batches, with a partial last chunk.
+    for n in [0, 1, 64, 2 * FK_BATCH_CHUNK + 37] {
+        let qs: Vec<Vec<f64>> = (0..n).map(|_| random_q(&mut rng, &chain)).collect();
+        let batch = chain.fk_batch(&qs).unwrap();
+        assert_eq!(batch.len(), n);
+        assert_eq!(batch.iter().len(), n);
+        for (i, (q, frames)) in qs.iter().zip(batch.iter()).enumerate() {
+            let single: Vec<Pose> = chain.fk(q).unwrap();
+            assert_eq!(single.as_slice(), frames);
+            assert_eq!(batch.get(i), Some(frames));
+        }
+        assert_eq!(batch.get(n), None);
     }
+    // One configuration of the wrong length fails the whole batch.
+    let mut qs: Vec<Vec<f64>> = (0..2 * FK_BATCH_CHUNK)
+        .map(|_| random_q(&mut rng, &chain))
+        .collect();
+    qs[300].pop();
+    assert!(chain.fk_batch(&qs).is_err());
 }
 
 #[test]
