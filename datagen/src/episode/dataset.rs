@@ -82,7 +82,10 @@ impl Default for AntSettings {
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
 /// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-pub const GENERATOR_REVISION: u32 = 3;
+/// Revision 4: the Panda solver retires stalled candidates and gives up on a
+/// record whose best robustness stops rising (`panda.solver.stall_checks`,
+/// `patience`).
+pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

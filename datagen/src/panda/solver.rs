@@ -19,6 +19,18 @@
 //! verified candidate is frozen; the solve stops once `keep` are verified, or
 //! after `restarts` fresh rounds.
 //!
+//! Two rules stop work that does not pay (most of the solver's time went to
+//! the few records that never verify): a candidate whose best exact
+//! robustness is still not positive and has risen by less than `stall_gain`
+//! over its last `stall_checks` checks is *retired* (the round ends when every
+//! candidate is verified or retired), and the solve *gives up* when the best
+//! exact robustness of all its candidates so far has risen by less than
+//! `patience_gain` over the last `patience` rounds. In 512 records of seed 0
+//! (a different shard from the one `tools/bench-datagen` measures), every
+//! record solved in round 1 to 4, each record that solved after round 2 had
+//! raised its best robustness within the two rounds before, and the failures
+//! stayed within a few hundredths of zero or far below it round after round.
+//!
 //! Objective per candidate (sums over states `t = 1..64`):
 //! `relu(margin - rho_smooth) + w_limits * hinge(q) + sum relu(0.8 - z)` over
 //! links 4..6 `+ 10 sum relu(0.65 - z)` over links 2..8 `+ w_collision * sum
@@ -91,8 +103,23 @@ pub struct SolverConfig {
     pub iterations: usize,
     /// Verify every this many iterations (default: 10).
     pub check_every: usize,
-    /// Extra rounds with fresh warm starts when a round verifies nothing (default: 10).
+    /// Extra rounds with fresh warm starts when a round verifies nothing, at
+    /// most (default: 10; see `patience`).
     pub restarts: usize,
+    /// A candidate whose best exact robustness is still not positive and has
+    /// risen by less than `stall_gain` over its last `stall_checks` checks is
+    /// retired: it is no longer optimised (default: 8; 0 keeps every
+    /// candidate to the end of its round).
+    pub stall_checks: usize,
+    /// See `stall_checks` (default: 0.003).
+    pub stall_gain: f64,
+    /// The solve gives up when the best exact robustness of all candidates
+    /// so far has risen by less than `patience_gain` over the last
+    /// `patience` rounds that verified nothing (default: 2; 0 runs every
+    /// restart).
+    pub patience: usize,
+    /// See `patience` (default: 0.005).
+    pub patience_gain: f64,
     /// Verified demonstrations to keep (default: 2).
     pub keep: usize,
     /// Adam learning rate on `u_raw` (default: 0.03).
@@ -129,6 +156,10 @@ impl Default for SolverConfig {
             iterations: 300,
             check_every: 10,
             restarts: 10,
+            stall_checks: 8,
+            stall_gain: 0.003,
+            patience: 2,
+            patience_gain: 0.005,
             keep: 2,
             learning_rate: 0.03,
             tau: 500.0,
@@ -282,6 +313,29 @@ struct Candidate {
     /// raised each time a check finds it a near miss, so the smooth
     /// objective tracks the exact robustness it is judged by.
     sharpness: usize,
+    /// Retired for stalling (see [`SolverConfig::stall_checks`]).
+    retired: bool,
+    /// Its best exact robustness after each check so far.
+    best: Vec<f64>,
+}
+
+impl Candidate {
+    /// Records the exact robustness `rho` of a check; true when the
+    /// candidate has stalled: its best is still not positive and rose by
+    /// less than `gain` over the last `checks` checks.
+    fn stalled(&mut self, rho: f64, checks: usize, gain: f64) -> bool {
+        let best = self.best.last().map_or(rho, |b| b.max(rho));
+        self.best.push(best);
+        best <= 0.0 && no_progress(&self.best, checks, gain)
+    }
+}
+
+/// Whether the running maximum `best` rose by less than `gain` over its last
+/// `window` entries (never while it has `window` entries or fewer, nor for
+/// `window = 0`; a rise from `-inf` to `-inf` is no progress).
+fn no_progress(best: &[f64], window: usize, gain: f64) -> bool {
+    let n = best.len();
+    window > 0 && n > window && !(best[n - 1] - best[n - 1 - window] >= gain)
 }
 
 impl PandaSolver {
@@ -369,8 +423,26 @@ impl PandaSolver {
 
     /// Full verification of a control sequence; `Ok` carries the demonstration.
     pub fn verify(&self, task: &PandaTask, u: &[[f64; DOF]]) -> Result<Demonstration, Rejection> {
+        self.judge(task, u).1
+    }
+
+    /// [`Self::verify`] with the exact robustness (NaN counted as `-inf`),
+    /// which a trajectory rejected for its limits or a contact has too.
+    fn judge(&self, task: &PandaTask, u: &[[f64; DOF]]) -> (f64, Result<Demonstration, Rejection>) {
         let q = self.rollout(u);
         let rho = self.exact_robustness(task, &q);
+        let tracked = if rho.is_nan() { f64::NEG_INFINITY } else { rho };
+        (tracked, self.verify_states(task, q, rho, u))
+    }
+
+    /// The checks of [`Self::verify`] after the robustness `rho` of states `q`.
+    fn verify_states(
+        &self,
+        task: &PandaTask,
+        q: Vec<[f64; DOF]>,
+        rho: f64,
+        u: &[[f64; DOF]],
+    ) -> Result<Demonstration, Rejection> {
         if rho.is_nan() || rho <= 0.0 {
             return Err(Rejection::Robustness(rho));
         }
@@ -1099,6 +1171,9 @@ impl PandaSolver {
         let mut ws = Scratch::default();
         let mut grad = vec![0.0; STEPS * DOF];
         let (b1, b2, eps) = (0.9, 0.999, 1e-2);
+        // The best exact robustness of any candidate so far, after each round.
+        let mut record_best: Vec<f64> = Vec::new();
+        let mut best = f64::NEG_INFINITY;
         for _round in 0..=cfg.restarts {
             report.rounds += 1;
             report.rejections.clear();
@@ -1125,13 +1200,16 @@ impl PandaSolver {
                     w_collision: cfg.w_collision,
                     collision_margin: cfg.collision_margin,
                     sharpness: 0,
+                    retired: false,
+                    best: Vec::new(),
                 })
                 .collect();
             for it in 0..=cfg.iterations {
                 let check = it % cfg.check_every.max(1) == 0 || it == cfg.iterations;
                 if check {
-                    for c in cands.iter_mut().filter(|c| !c.frozen) {
-                        let verdict = self.verify(task, &controls(&c.raw));
+                    for c in cands.iter_mut().filter(|c| !c.frozen && !c.retired) {
+                        let (rho, verdict) = self.judge(task, &controls(&c.raw));
+                        best = best.max(rho);
                         if let Err(Rejection::Collision(_)) = verdict
                             && c.w_collision < cfg.w_collision * COLLISION_BOOST_CAP
                         {
@@ -1162,6 +1240,10 @@ impl PandaSolver {
                         if report.demos.len() >= cfg.keep {
                             return report;
                         }
+                        if !c.frozen && c.stalled(rho, cfg.stall_checks, cfg.stall_gain) {
+                            c.retired = true;
+                            *report.rejections.entry("stalled".to_owned()).or_insert(0) += 1;
+                        }
                     }
                 }
                 if it == cfg.iterations {
@@ -1169,7 +1251,7 @@ impl PandaSolver {
                 }
                 report.iterations += 1;
                 let step = (it + 1) as i32;
-                for c in cands.iter_mut().filter(|c| !c.frozen) {
+                for c in cands.iter_mut().filter(|c| !c.frozen && !c.retired) {
                     let ccfg = SolverConfig {
                         w_collision: c.w_collision,
                         collision_margin: c.collision_margin,
@@ -1192,7 +1274,7 @@ impl PandaSolver {
                         c.raw[i] -= cfg.learning_rate * mh / (vh.sqrt() + eps);
                     }
                 }
-                if cands.iter().all(|c| c.frozen) {
+                if cands.iter().all(|c| c.frozen || c.retired) {
                     break;
                 }
             }
@@ -1207,6 +1289,12 @@ impl PandaSolver {
                 })
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .map(|(_, u)| u);
+            // Give up when the last `patience` rounds did not raise the best
+            // robustness by `patience_gain`.
+            record_best.push(best);
+            if no_progress(&record_best, cfg.patience, cfg.patience_gain) {
+                break;
+            }
         }
         report
     }
@@ -1302,6 +1390,49 @@ mod tests {
         assert!((link7 - c).norm() > (straight - c).norm() + 0.03);
         // Nothing above: no tilted posture.
         assert!(PandaSolver::tilted_goal(&point, 0.04, &objects[..1]).is_none());
+    }
+
+    /// Stall and patience: the running maximum must rise by `gain` within
+    /// `window` entries; sequences worked by hand.
+    #[test]
+    fn no_progress_needs_a_rise_of_gain_within_the_window() {
+        // Too short, or no window: never.
+        assert!(!no_progress(&[-1.0, -1.0], 2, 0.01));
+        assert!(!no_progress(&[-1.0; 9], 0, 0.01));
+        // -1.0 -> -0.995 over 2 entries: a rise of 0.005 < 0.01.
+        assert!(no_progress(&[-1.0, -0.999, -0.995], 2, 0.01));
+        // -1.0 -> -0.98: 0.02 >= 0.01; the window looks back 2 entries only.
+        assert!(!no_progress(&[-1.0, -0.99, -0.98], 2, 0.01));
+        assert!(no_progress(&[-1.0, -0.98, -0.98, -0.975], 2, 0.01));
+        // -inf stays -inf: no progress (NaN difference).
+        assert!(no_progress(&[f64::NEG_INFINITY; 3], 2, 0.01));
+        assert!(!no_progress(&[f64::NEG_INFINITY, -2.0, -1.0], 2, 0.01));
+    }
+
+    /// A candidate stalls only while its best exact robustness is not positive.
+    #[test]
+    fn a_candidate_with_positive_robustness_never_stalls() {
+        let mut c = Candidate {
+            raw: Vec::new(),
+            m: Vec::new(),
+            v: Vec::new(),
+            frozen: false,
+            smooth_rho: 0.0,
+            w_collision: 1.0,
+            collision_margin: 0.005,
+            sharpness: 0,
+            retired: false,
+            best: Vec::new(),
+        };
+        // Best -0.1, -0.1, -0.1: stalled at the third check with window 2.
+        assert!(!c.stalled(-0.1, 2, 0.003));
+        assert!(!c.stalled(-0.2, 2, 0.003));
+        assert!(c.stalled(-0.15, 2, 0.003));
+        // A positive robustness (a contact kept it from verifying) ends stalling.
+        assert!(!c.stalled(0.01, 2, 0.003));
+        assert!(!c.stalled(0.01, 2, 0.003));
+        assert!(!c.stalled(-0.5, 2, 0.003));
+        assert_eq!(c.best, vec![-0.1, -0.1, -0.1, 0.01, 0.01, 0.01]);
     }
 
     /// `explain` splits the formula into its top-level conjuncts: the exact

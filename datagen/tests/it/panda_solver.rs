@@ -115,9 +115,8 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
     }
 }
 
-#[test]
-fn impossible_task_has_no_demonstration() {
-    // Reach a cube 0.5 m away within one step (0.05 s at <= 1 rad/s): impossible.
+/// Reach a cube 0.5 m away within one step (0.05 s at <= 1 rad/s): impossible.
+fn impossible_task() -> PandaTask {
     let cube = SceneObject {
         id: 3,
         role: ObjectRole::Target,
@@ -125,13 +124,18 @@ fn impossible_task_has_no_demonstration() {
         centre: [0.45, 0.45, 0.66],
         size: 0.04,
     };
-    let task = PandaTask {
+    PandaTask {
         family: Family::ReachStay,
         formula: "F[0,1] goal_O3".parse().unwrap(),
         scene: PandaScene {
             objects: vec![cube],
         },
-    };
+    }
+}
+
+#[test]
+fn impossible_task_has_no_demonstration() {
+    let task = impossible_task();
     let solver = PandaSolver::new().unwrap();
     let cfg = vtla_datagen::panda::SolverConfig {
         iterations: 20,
@@ -141,4 +145,42 @@ fn impossible_task_has_no_demonstration() {
     let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
     assert!(report.demos.is_empty());
     assert!(report.rejections.contains_key("robustness"));
+}
+
+/// The same impossible task with a budget of 6 rounds of 100 iterations:
+/// its candidates stall far below zero and are retired long before the end
+/// of their round (`stall_checks`), and the solve gives up once a round
+/// raises the best robustness by less than `patience_gain` (`patience`),
+/// instead of running every round to the end.
+#[test]
+fn impossible_task_gives_up_before_the_budget() {
+    let task = impossible_task();
+    let solver = PandaSolver::new().unwrap();
+    let cfg = vtla_datagen::panda::SolverConfig {
+        candidates: 4,
+        iterations: 100,
+        restarts: 5,
+        stall_checks: 3,
+        patience: 1,
+        ..Default::default()
+    };
+    let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
+    assert!(report.demos.is_empty());
+    let budget = (cfg.restarts + 1) * cfg.iterations;
+    assert!(report.rounds < cfg.restarts + 1, "{} rounds", report.rounds);
+    assert!(
+        report.iterations < budget / 2,
+        "{} of {budget} iterations",
+        report.iterations
+    );
+    assert!(report.rejections.contains_key("stalled"));
+    // Without the two rules, the whole budget is spent.
+    let full = vtla_datagen::panda::SolverConfig {
+        stall_checks: 0,
+        patience: 0,
+        ..cfg
+    };
+    let report = solver.solve(&task, &full, &mut record_rng(0, 0));
+    assert_eq!(report.rounds, cfg.restarts + 1);
+    assert_eq!(report.iterations, budget);
 }
