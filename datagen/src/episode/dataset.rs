@@ -85,15 +85,17 @@ impl Default for AntSettings {
 /// revision is refused instead of mixing the two. Revision 2: the Panda
 /// solver's clear-posture search for obstructed targets. Revision 3: the
 /// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-/// Revision 4: episode format 2 (viewer-safe JSON schemas, finite plotted
-/// robustness with an `inf` flag, Panda demonstrations store `ee` and
-/// `hand_axis`).
-/// Revision 4: the Panda collision geometry is the convex hulls of franka_ros'
-/// collision meshes, verification keeps 1 mm of clearance, a record keeps only
-/// demonstrations that differ by `MIN_DEMO_DIFFERENCE`, and `table_z` is no
-/// longer a setting.
-/// Revision 4: Panda obstacles over the whole table, every object redrawn on
-/// its own (no scene restarts), the obstacle count never redrawn.
+/// Revision 4: everything below, in one step from revision 3:
+/// - episode format 2 (viewer-safe JSON schemas, finite plotted robustness
+///   with an `inf` flag, Panda demonstrations store `ee` and `hand_axis`);
+/// - the Panda collision geometry is the convex hulls of franka_ros'
+///   collision meshes, verification keeps 1 mm of clearance, a record keeps
+///   only demonstrations that differ by `MIN_DEMO_DIFFERENCE`, and `table_z`
+///   is no longer a setting;
+/// - Panda obstacles over the whole table, every object redrawn on its own
+///   (no scene restarts), the obstacle count never redrawn;
+/// - the Panda solver retires stalled candidates and gives up on a record
+///   whose best robustness stops rising (`panda.solver.stall_checks`, `patience`).
 pub const GENERATOR_REVISION: u32 = 4;
 
 /// The resolved configuration of a dataset (`dataset.toml`).

@@ -115,9 +115,8 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
     }
 }
 
-#[test]
-fn impossible_task_has_no_demonstration() {
-    // Reach a cube 0.5 m away within one step (0.05 s at <= 1 rad/s): impossible.
+/// Reach a cube 0.5 m away within one step (0.05 s at <= 1 rad/s): impossible.
+fn impossible_task() -> PandaTask {
     let cube = SceneObject {
         id: 3,
         role: ObjectRole::Target,
@@ -125,13 +124,18 @@ fn impossible_task_has_no_demonstration() {
         centre: [0.45, 0.45, 0.66],
         size: 0.04,
     };
-    let task = PandaTask {
+    PandaTask {
         family: Family::ReachStay,
         formula: "F[0,1] goal_O3".parse().unwrap(),
         scene: PandaScene {
             objects: vec![cube],
         },
-    };
+    }
+}
+
+#[test]
+fn impossible_task_has_no_demonstration() {
+    let task = impossible_task();
     let solver = PandaSolver::new().unwrap();
     let cfg = vtla_datagen::panda::SolverConfig {
         iterations: 20,
@@ -198,4 +202,38 @@ fn a_record_keeps_only_demonstrations_that_differ() {
         }
     }
     assert!(demos >= 5, "only {demos} demonstrations in 5 records");
+/// The same impossible task with a budget of 6 rounds of 100 iterations:
+/// the solve gives up once `patience` rounds raise the best robustness by
+/// less than `patience_gain`, instead of running every round to the end;
+/// with the stall and patience rules off, the whole budget is spent.
+#[test]
+fn impossible_task_gives_up_before_the_budget() {
+    let task = impossible_task();
+    let solver = PandaSolver::new().unwrap();
+    let cfg = vtla_datagen::panda::SolverConfig {
+        candidates: 4,
+        iterations: 100,
+        restarts: 5,
+        stall_checks: 3,
+        patience: 1,
+        ..Default::default()
+    };
+    let report = solver.solve(&task, &cfg, &mut record_rng(0, 0));
+    assert!(report.demos.is_empty());
+    let budget = (cfg.restarts + 1) * cfg.iterations;
+    assert!(report.rounds < cfg.restarts + 1, "{} rounds", report.rounds);
+    assert!(
+        report.iterations < budget,
+        "{} of {budget} iterations",
+        report.iterations
+    );
+    // Without the two rules, the whole budget is spent.
+    let full = vtla_datagen::panda::SolverConfig {
+        stall_checks: 0,
+        patience: 0,
+        ..cfg
+    };
+    let report = solver.solve(&task, &full, &mut record_rng(0, 0));
+    assert_eq!(report.rounds, cfg.restarts + 1);
+    assert_eq!(report.iterations, budget);
 }
