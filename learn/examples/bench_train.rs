@@ -115,7 +115,7 @@ fn synth_batch(cfg: &RunConfig, b: i64, n_max: i64, seed: u64) -> SynthBatch {
     let size = i64::from(cfg.data.image_size);
     let l = views * grid * grid;
     let n = n_max as usize;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xba7c_4e5);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0ba7_c4e5);
     let mut features = vec![0f32; (b * n_max * 7) as usize];
     let mut oracle = vec![0f32; (b * n_max * 8) as usize];
     let mut adjacency = vec![0f32; (b * n_max * n_max) as usize];

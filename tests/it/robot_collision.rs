@@ -491,7 +491,9 @@ fn collision_model_contains_the_franka_collision_mesh_hulls() {
     // Every link of franka_ros' Panda with a collision mesh: link0..link7,
     // the hand and both fingers.
     assert_eq!(excess.len(), 11, "{excess:?}");
-    let outside: Vec<_> = excess.iter().filter(|e| e.2 > 0.0).collect();
+    // 1 um of slack: the meshes store f32 vertices, so round-off of ~1e-7 m
+    // between our f64 hulls and the reference points is not geometry.
+    let outside: Vec<_> = excess.iter().filter(|e| e.2 > 1e-6).collect();
     assert!(
         outside.is_empty(),
         "points of the franka collision hulls outside our collision model (link, points, \

@@ -337,7 +337,11 @@ impl Candidate {
 /// `window = 0`; a rise from `-inf` to `-inf` is no progress).
 fn no_progress(best: &[f64], window: usize, gain: f64) -> bool {
     let n = best.len();
-    window > 0 && n > window && !(best[n - 1] - best[n - 1 - window] >= gain)
+    window > 0
+        && n > window
+        && (best[n - 1] - best[n - 1 - window])
+            .partial_cmp(&gain)
+            .is_none_or(|o| o.is_lt())
 }
 
 impl PandaSolver {

@@ -202,6 +202,8 @@ fn a_record_keeps_only_demonstrations_that_differ() {
         }
     }
     assert!(demos >= 5, "only {demos} demonstrations in 5 records");
+}
+
 /// The same impossible task with a budget of 6 rounds of 100 iterations:
 /// the solve gives up once `patience` rounds raise the best robustness by
 /// less than `patience_gain`, instead of running every round to the end;

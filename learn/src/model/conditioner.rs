@@ -62,6 +62,7 @@ pub struct Condition {
 }
 
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // one per model, built once
 enum Encoder {
     Visual {
         graph: GraphEncoder,

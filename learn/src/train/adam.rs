@@ -42,14 +42,20 @@ impl Adam {
 
     /// Global L2 norm of the gradients of `params`.
     pub fn grad_norm(params: &[(String, Tensor)]) -> f64 {
-        let mut total = 0.0;
-        for (_, p) in params {
-            let g = p.grad();
-            if g.defined() {
-                total += g.square().sum(tch::Kind::Double).double_value(&[]);
-            }
+        // One read-back for all parameters (a sync per parameter is slow on a GPU).
+        let squares: Vec<Tensor> = params
+            .iter()
+            .map(|(_, p)| p.grad())
+            .filter(|g| g.defined())
+            .map(|g| g.square().sum(tch::Kind::Double))
+            .collect();
+        if squares.is_empty() {
+            return 0.0;
         }
-        total.sqrt()
+        Tensor::stack(&squares, 0)
+            .sum(tch::Kind::Double)
+            .double_value(&[])
+            .sqrt()
     }
 
     /// One update of every parameter in `params` that has a gradient, after

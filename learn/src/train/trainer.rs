@@ -434,13 +434,13 @@ pub fn train_with_cache(
         let line = serde_json::to_string(&m).unwrap_or_default();
         writeln!(metrics, "{line}").map_err(io(&metrics_path))?;
         on_event(Event::Step(&m));
-        if step % cfg.train.eval_every == 0 || step == total {
+        if step.is_multiple_of(cfg.train.eval_every) || step == total {
             let e = evaluate(&generator, cache, &val_demos, step, opts.device);
             let line = serde_json::to_string(&e).unwrap_or_default();
             writeln!(metrics, "{line}").map_err(io(&metrics_path))?;
             on_event(Event::Eval(&e));
         }
-        if step % cfg.train.checkpoint_every == 0 || step == stop {
+        if step.is_multiple_of(cfg.train.checkpoint_every) || step == stop {
             metrics.flush().map_err(io(&metrics_path))?;
             last_ck = save(step, &generator, &adam)?;
         }
@@ -477,7 +477,7 @@ pub fn evaluate(
     {
         let batch = Batch::gather(cache, &g.norm, rows, device);
         let k = rows.len() as i64;
-        let mut draws = Draws::new(cfg.train.seed ^ 0x5eed_0f_7a1, i as u64);
+        let mut draws = Draws::new(cfg.train.seed ^ 0x0005_eed0_f7a1, i as u64);
         let x0 = draws.normal(&[k, t, d], device);
         let s = draws.uniform(&[k], device);
         let l = g.model.flow_loss(&batch.input, &batch.x1, &x0, &s, None);

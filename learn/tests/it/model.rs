@@ -107,7 +107,7 @@ fn graph_tokens_one_per_node_and_padding_does_not_leak() {
     let f2 = Tensor::cat(&[&f, &garbage], 1);
     let adj = Tensor::from_slice(&[0f32, 1., 0., 0.]).reshape([1, 2, 2]);
     let adj2 = Tensor::zeros([1, 3, 3], (Kind::Float, Device::Cpu));
-    let _ = adj2.narrow(1, 0, 2).narrow(2, 0, 2).copy_(&adj);
+    adj2.narrow(1, 0, 2).narrow(2, 0, 2).copy_(&adj);
     let m = Tensor::ones([1, 2], (Kind::Float, Device::Cpu));
     let m2 = Tensor::from_slice(&[1f32, 1., 0.]).reshape([1, 3]);
     let x = enc.forward(&f, &normalised_adjacency(&adj, &m));
