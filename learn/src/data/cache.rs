@@ -102,11 +102,11 @@ fn bad(dir: &Path, reason: String) -> LearnError {
     }
 }
 
+/// Per demonstration: the ego state and the flattened trajectory rows.
+pub type DemoArrays = (Vec<Vec<f32>>, Vec<Vec<f32>>);
+
 /// Trajectory rows and ego state of each demonstration of an episode.
-pub fn demo_arrays(
-    ep: &Episode,
-    domain: Domain,
-) -> vtla::episode::Result<(Vec<Vec<f32>>, Vec<Vec<f32>>)> {
+pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoArrays> {
     let mut ego = Vec::with_capacity(ep.demos.len());
     let mut traj = Vec::with_capacity(ep.demos.len());
     for d in &ep.demos {
