@@ -371,15 +371,7 @@ fn main() -> Result<()> {
     if cli.k > 0 {
         let (t, dim) = model.shape();
         let one_rows = Tensor::from_slice(&[0i64]);
-        let pick = |x: &Tensor| x.index_select(0, &one_rows);
-        let one = ConditionInput {
-            features: pick(&i.features),
-            oracle: pick(&i.oracle),
-            adjacency: pick(&i.adjacency),
-            node_mask: pick(&i.node_mask),
-            images: pick(&i.images),
-            ego: pick(&i.ego),
-        };
+        let one = i.map(|x| x.index_select(0, &one_rows));
         let chunk = cfg.train.sample_batch.max(1);
         let t0 = Instant::now();
         let mut done = 0;

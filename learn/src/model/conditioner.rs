@@ -39,14 +39,18 @@ impl ConditionInput {
     /// The same conditions repeated `k` times each (row `b` becomes rows
     /// `b*k .. (b+1)*k`).
     pub fn repeat_each(&self, k: i64) -> ConditionInput {
-        let r = |t: &Tensor| t.repeat_interleave_self_int(k, 0, None);
+        self.map(|t| t.repeat_interleave_self_int(k, 0, None))
+    }
+
+    /// The same op applied to every input tensor (e.g. selecting rows).
+    pub fn map(&self, f: impl Fn(&Tensor) -> Tensor) -> ConditionInput {
         ConditionInput {
-            features: r(&self.features),
-            oracle: r(&self.oracle),
-            adjacency: r(&self.adjacency),
-            node_mask: r(&self.node_mask),
-            images: r(&self.images),
-            ego: r(&self.ego),
+            features: f(&self.features),
+            oracle: f(&self.oracle),
+            adjacency: f(&self.adjacency),
+            node_mask: f(&self.node_mask),
+            images: f(&self.images),
+            ego: f(&self.ego),
         }
     }
 }

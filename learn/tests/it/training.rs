@@ -216,12 +216,7 @@ print(json.dumps({"kind": cfg["model"]["kind"], "step": int(meta["step"]), "shap
         .arg(&s.checkpoint)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = stdout_json(out);
     assert_eq!(v["kind"], "fusion");
     assert_eq!(v["step"], 3);
     let w = &g1.vars()["unet.final_conv.weight"];
@@ -232,6 +227,16 @@ print(json.dumps({"kind": cfg["model"]["kind"], "step": int(meta["step"]), "shap
         v["n"].as_u64().unwrap() as usize,
         ck.model.len() + 2 * ck.adam.len() + 1
     );
+}
+
+/// The JSON a successful command printed on stdout.
+fn stdout_json(out: std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn workspace() -> PathBuf {
@@ -310,12 +315,7 @@ fn the_command_line_trains_samples_and_refuses_a_foreign_run() {
         .args(["--k", "3", "--device", "cpu"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = stdout_json(out);
     let c = v["candidates"].as_array().unwrap();
     assert_eq!(c.len(), 3);
     assert_eq!(c[0].as_array().unwrap().len(), 512);
