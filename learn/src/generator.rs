@@ -10,7 +10,7 @@ use tch::{Device, Tensor, nn};
 use crate::config::RunConfig;
 use crate::data::{Normaliser, TensorCache, condition_input};
 use crate::error::{LearnError, Result};
-use crate::model::FlowModel;
+use crate::model::{ConditionInput, FlowModel};
 use crate::train::checkpoint::{self, Checkpoint};
 
 /// A model ready to train or sample.
@@ -152,11 +152,8 @@ impl Generator {
     }
 
     /// `k` candidate trajectories for record row `row` of `cache` with the
-    /// initial state `ego` `[e]`, in the dataset's units, `[k, T, D]`.
-    /// Candidates come in chunks of `sample_batch`; chunk `j` integrates the
-    /// noise of [`Draws`] `(seed, j)` as a full chunk (a last partial chunk is
-    /// computed whole and cut), so the first `k'` candidates of a call with
-    /// `k > k'` equal those of a call with `k'` (nested prefixes), bitwise.
+    /// initial state `ego` `[e]`, in the dataset's units, `[k, T, D]`; see
+    /// [`Self::sample_input`].
     pub fn sample(
         &self,
         cache: &TensorCache,
@@ -166,21 +163,29 @@ impl Generator {
         seed: u64,
         steps: i64,
     ) -> Tensor {
+        let rows = Tensor::from_slice(&[row]);
+        let one = condition_input(cache, &rows, &ego.reshape([1, -1]), self.vs.device());
+        self.sample_input(&one, k, seed, steps)
+    }
+
+    /// `k` candidate trajectories for the one condition `one` (batch 1, on
+    /// the model's device), in the dataset's units, `[k, T, D]` on the CPU.
+    /// Candidates come in chunks of `sample_batch`; chunk `j` integrates the
+    /// noise of [`Draws`] `(seed, j)` as a full chunk (a last partial chunk is
+    /// computed whole and cut), so the first `k'` candidates of a call with
+    /// `k > k'` equal those of a call with `k'` (nested prefixes), bitwise.
+    pub fn sample_input(&self, one: &ConditionInput, k: i64, seed: u64, steps: i64) -> Tensor {
         let device = self.vs.device();
         let (t, d) = self.model.shape();
         let batch = self.config.train.sample_batch.max(1);
-        let rows = Tensor::from_slice(&[row]);
-        let one = condition_input(cache, &rows, &ego.reshape([1, -1]), device);
+        let repeated = one.repeat_each(batch);
         let mut out = Vec::new();
         let mut done = 0;
         let mut chunk = 0u64;
         while done < k {
             let n = batch.min(k - done);
             let x0 = Draws::new(seed, chunk).normal(&[batch, t, d], device);
-            let x = self
-                .model
-                .sample(&one.repeat_each(batch), &x0, steps)
-                .narrow(0, 0, n);
+            let x = self.model.sample(&repeated, &x0, steps).narrow(0, 0, n);
             out.push(self.norm.denormalise(&x).to_device(Device::Cpu));
             done += n;
             chunk += 1;

@@ -5,7 +5,9 @@
 //! into a [`data::TensorCache`]; [`train::train`] fits a
 //! [`model::FlowModel`] (configured by [`config::RunConfig`]) and writes
 //! checkpoints (safetensors + JSON config header) into a run directory;
-//! [`Generator`] loads a checkpoint and samples candidate trajectories.
+//! [`Generator`] loads a checkpoint and samples candidate trajectories;
+//! [`eval`] runs the Success@K protocol, interventions and the grounding
+//! audit on them (`vtla-eval`).
 //!
 //! Principal types: [`config::RunConfig`], [`model::FlowModel`],
 //! [`data::TensorCache`], [`Generator`], [`train::TrainOptions`].
@@ -17,6 +19,7 @@ pub mod config;
 pub mod data;
 mod device;
 mod error;
+pub mod eval;
 mod generator;
 pub mod model;
 pub mod plot;

@@ -73,7 +73,15 @@ pub fn write(
         .collect::<Result<_>>()?;
     let meta: HashMap<String, String> = metadata.clone().into_iter().collect();
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| ck(path, e))?;
-    let tmp = path.with_extension("safetensors.tmp");
+    write_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to `path` through a temporary file beside it and a rename,
+/// so readers see the old file or the new one, never a part.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
     let io = |source| LearnError::Io {
         path: tmp.clone(),
         source,

@@ -200,6 +200,18 @@ pub struct GraphMsg {
     pub object_nodes: Vec<(usize, u32)>,
 }
 
+impl GraphMsg {
+    /// The message of a task graph (what datagen stores, and what evaluation
+    /// rebuilds after a graph intervention).
+    pub fn from_graph(g: &crate::stl::TaskGraph) -> GraphMsg {
+        GraphMsg {
+            features: g.features(),
+            edges: g.edges(),
+            object_nodes: g.object_nodes(),
+        }
+    }
+}
+
 /// One image view of a record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ViewMsg {

@@ -253,13 +253,23 @@ impl TaskGraph {
     /// names `b` and vice versa. Only the identities change; the geometry each
     /// node carries (and so the scene and the true task) stays as it was.
     pub fn swap_object_ids(&self, a: u32, b: u32) -> TaskGraph {
+        self.relabel_object_ids(|id| {
+            if id == a {
+                b
+            } else if id == b {
+                a
+            } else {
+                id
+            }
+        })
+    }
+
+    /// Every object-referencing node's identity `k` becomes `map(k)` (a
+    /// graph-only relabelling: geometry, and so the true task, unchanged).
+    pub fn relabel_object_ids(&self, map: impl Fn(u32) -> u32) -> TaskGraph {
         let mut g = self.clone();
         for o in g.nodes.iter_mut().filter_map(|n| n.object.as_mut()) {
-            if o.id == a {
-                o.id = b;
-            } else if o.id == b {
-                o.id = a;
-            }
+            o.id = map(o.id);
         }
         g
     }

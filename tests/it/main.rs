@@ -7,7 +7,6 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod cli_eval;
 mod episode_format;
 mod robot_collision;
 mod robot_fk;

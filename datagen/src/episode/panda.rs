@@ -53,11 +53,7 @@ pub struct PandaEpisodes {
 
 /// The graph message of a formula and predicate table.
 pub fn graph_msg(g: &TaskGraph) -> GraphMsg {
-    GraphMsg {
-        features: g.features(),
-        edges: g.edges(),
-        object_nodes: g.object_nodes(),
-    }
+    GraphMsg::from_graph(g)
 }
 
 /// Serde name of an enum value (`"reach_stay"`).

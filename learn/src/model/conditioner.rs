@@ -63,6 +63,9 @@ pub struct Condition {
     /// Graph-to-vision attention per fusion layer, `[B, heads, N, L]` each
     /// (empty for `oracle`).
     pub attention: Vec<Tensor>,
+    /// Per fusion layer, projected graph queries `[B, N, d]` and visual keys
+    /// `[B, L, d]` of that attention (empty for `oracle`).
+    pub projections: Vec<(Tensor, Tensor)>,
 }
 
 #[derive(Debug)]
@@ -139,7 +142,7 @@ impl Conditioner {
     /// see [`ConditionInput`] -> `c` `[B, d + ego]`.
     pub fn forward(&self, input: &ConditionInput) -> Condition {
         let a_hat = normalised_adjacency(&input.adjacency, &input.node_mask); // [B, N, N]
-        let (f, attention) = match &self.encoder {
+        let (f, attention, projections) = match &self.encoder {
             Encoder::Visual {
                 graph,
                 visual,
@@ -151,11 +154,11 @@ impl Conditioner {
                 let fused = fusion.forward(&x, &z, &input.node_mask);
                 let pooled =
                     masked_mean(&fused.x, &input.node_mask) + fused.z.mean_dim(1, false, None); // [B, d]
-                (out.forward(&pooled), fused.attention)
+                (out.forward(&pooled), fused.attention, fused.projections)
             }
             Encoder::Oracle { graph, out } => {
                 let pooled = graph.forward(&input.oracle, &a_hat, &input.node_mask); // [B, w]
-                (out.forward(&pooled), Vec::new())
+                (out.forward(&pooled), Vec::new(), Vec::new())
             }
         };
         let (l0, l1, l2) = &self.ego;
@@ -163,6 +166,7 @@ impl Conditioner {
         Condition {
             c: Tensor::cat(&[f, e], -1),
             attention,
+            projections,
         }
     }
 }

@@ -43,14 +43,28 @@ impl MultiHeadAttention {
         kv: &Tensor,
         key_mask: Option<&Tensor>,
     ) -> (Tensor, Tensor) {
+        let (out, attn, _) = self.forward_projected(query, kv, key_mask);
+        (out, attn)
+    }
+
+    /// [`Self::forward`] that also returns the projected queries and keys
+    /// (`[B, Nq, d]`, `[B, Nk, d]`, heads concatenated), which the grounding
+    /// audit compares.
+    pub fn forward_projected(
+        &self,
+        query: &Tensor,
+        kv: &Tensor,
+        key_mask: Option<&Tensor>,
+    ) -> (Tensor, Tensor, (Tensor, Tensor)) {
         let s = query.size();
         let (b, nq, d) = (s[0], s[1], s[2]);
         let nk = kv.size()[1];
         let dh = d / self.heads;
-        let split = |t: Tensor, n: i64| t.reshape([b, n, self.heads, dh]).transpose(1, 2); // [B, H, n, dh]
-        let q = split(self.q.forward(query), nq);
-        let k = split(self.k.forward(kv), nk);
-        let v = split(self.v.forward(kv), nk);
+        let split = |t: &Tensor, n: i64| t.reshape([b, n, self.heads, dh]).transpose(1, 2); // [B, H, n, dh]
+        let (qp, kp) = (self.q.forward(query), self.k.forward(kv));
+        let q = split(&qp, nq);
+        let k = split(&kp, nk);
+        let v = split(&self.v.forward(kv), nk);
         let mut scores = q.matmul(&k.transpose(-1, -2)) / (dh as f64).sqrt(); // [B, H, Nq, Nk]
         if let Some(m) = key_mask {
             let blocked = m.le(0.5).view([b, 1, 1, nk]);
@@ -58,7 +72,7 @@ impl MultiHeadAttention {
         }
         let attn = scores.softmax(-1, None); // [B, H, Nq, Nk]
         let out = attn.matmul(&v).transpose(1, 2).reshape([b, nq, d]); // [B, Nq, d]
-        (self.o.forward(&out), attn)
+        (self.o.forward(&out), attn, (qp, kp))
     }
 }
 
@@ -80,6 +94,9 @@ pub struct Fused {
     pub z: Tensor,
     /// Graph-to-vision attention of every layer, `[B, heads, N, L]` each.
     pub attention: Vec<Tensor>,
+    /// Per layer, the graph-to-vision attention's projected graph queries
+    /// `[B, N, d]` and visual keys `[B, L, d]`.
+    pub projections: Vec<(Tensor, Tensor)>,
 }
 
 /// The fusion stack.
@@ -111,13 +128,20 @@ impl Fusion {
     pub fn forward(&self, x: &Tensor, z: &Tensor, node_mask: &Tensor) -> Fused {
         let (mut x, mut z) = (x.shallow_clone(), z.shallow_clone());
         let mut attention = Vec::with_capacity(self.layers.len());
+        let mut projections = Vec::with_capacity(self.layers.len());
         for l in &self.layers {
-            let (dx, a) = l.g_from_v.forward(&x, &z, None);
+            let (dx, a, qk) = l.g_from_v.forward_projected(&x, &z, None);
+            projections.push(qk);
             x = l.ln_x.forward(&(&x + dx)); // [B, N, d]
             let (dz, _) = l.v_from_g.forward(&z, &x, Some(node_mask));
             z = l.ln_z.forward(&(&z + dz)); // [B, L, d]
             attention.push(a);
         }
-        Fused { x, z, attention }
+        Fused {
+            x,
+            z,
+            attention,
+            projections,
+        }
     }
 }

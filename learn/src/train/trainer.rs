@@ -243,9 +243,7 @@ fn prepare_run_dir(out: &Path, file: &RunFile) -> Result<()> {
         }
         return Ok(());
     }
-    let tmp = out.join(".config.toml.tmp");
-    std::fs::write(&tmp, text).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))
+    crate::tensor_io::write_atomic(&path, text.as_bytes())
 }
 
 /// Keeps the `metrics.jsonl` lines of steps `<= step` (after a resume).

@@ -13,7 +13,7 @@ fn eval(args: &[&str]) -> Output {
 
 fn demo() -> String {
     format!(
-        "{}/tests/data/eval/demo-signals.json",
+        "{}/../tests/data/eval/demo-signals.json",
         env!("CARGO_MANIFEST_DIR")
     )
 }

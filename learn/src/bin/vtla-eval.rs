@@ -1,0 +1,638 @@
+//! `vtla-eval`: the evaluation protocol of the Vision-TL-Action paper
+//! (Success@K with nested candidate prefixes, paired comparisons,
+//! interventions, the grounding audit, figures) and exact STL robustness of
+//! signal files. The protocol lives in `vtla_learn::eval`; this is its CLI.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args as ClapArgs, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use vtla::episode::Dataset;
+use vtla::eval::{SignalsFile, robustness_json};
+use vtla::stl::{Formula, Monitor, SmoothMonitor, SmoothWorkspace};
+use vtla_learn::eval::{
+    self, Intervention, Progress, SetSizes, Summary, SuccessOptions, TaskSet,
+};
+use vtla_learn::{DeviceChoice, Generator};
+
+/// Evaluate trained Vision-TL-Action runs and score trajectories against STL tasks.
+///
+/// The protocol (REFERENCE section 6): fixed task sets (`tasks`), Success@K
+/// from one candidate sequence per task and seed with nested prefixes
+/// (`success`), paired effects with task-bootstrap intervals (`compare`),
+/// interventions without retraining (`success --intervention`), the
+/// grounding audit of the attention (`grounding`) and combined figures
+/// (`report`).
+///
+/// Examples:
+///   vtla-eval tasks --data data/panda --set holdout
+///   vtla-eval success --run runs/panda --data data/panda --tasks holdout --out eval/panda
+///   vtla-eval success --run runs/panda --data data/panda --tasks holdout --intervention zero-images --out eval/panda-zero
+///   vtla-eval compare eval/panda eval/panda-zero
+///   vtla-eval grounding --run runs/panda --baseline runs/panda-fusion --data data/panda --tasks holdout --out eval/ground
+///   vtla-eval report --out docs/results/panda eval/panda eval/panda-fusion eval/panda-oracle
+#[derive(Debug, Parser)]
+#[command(name = "vtla-eval", version, verbatim_doc_comment)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, ClapArgs)]
+struct SetArgs {
+    /// Task set: holdout, tune or all (Panda); antmaze64 or all (AntMaze).
+    #[arg(long = "tasks", visible_alias = "set", value_enum)]
+    set: TaskSet,
+    /// Formulas per set (default: 128 Panda, 64 AntMaze). Smaller values serve
+    /// small datasets; the value is recorded with the results.
+    #[arg(long)]
+    set_size: Option<usize>,
+    /// Start of `holdout` in the validation list (default 128).
+    #[arg(long)]
+    set_offset: Option<usize>,
+}
+
+impl SetArgs {
+    fn sizes(&self) -> SetSizes {
+        let mut s = SetSizes::default();
+        if let Some(n) = self.set_size {
+            s.panda = n;
+            s.antmaze = n;
+        }
+        if let Some(o) = self.set_offset {
+            s.holdout_offset = o;
+        }
+        s
+    }
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the tasks of a fixed task set (one JSON line per task).
+    ///
+    /// Sets are chosen from the dataset's index alone: the validation split's
+    /// records in record order, the first record of each new formula; Panda
+    /// holdout from position 128, tune from 0 skipping holdout's formulas,
+    /// AntMaze antmaze64 from 0.
+    Tasks {
+        /// Dataset directory.
+        #[arg(long)]
+        data: PathBuf,
+        #[command(flatten)]
+        set: SetArgs,
+    },
+    /// Success@K of a trained run on a task set, written to OUT (resumes).
+    ///
+    /// OUT receives eval.json (the resolved evaluation), tasks.jsonl (one line
+    /// per task and seed: success per prefix, best robustness, runtimes, best
+    /// trajectory), summary.json (mean and sample std over seeds per K and
+    /// family) and report.md with success.png. Rerunning the same command
+    /// skips finished tasks; another evaluation in the same OUT is refused.
+    Success(SuccessArgs),
+    /// Paired effect A - B per K: seeds averaged within a task, tasks
+    /// bootstrapped 20,000 times (95% interval), two-sided sign-flip p.
+    /// Aborts when the two evaluations' task keys differ.
+    Compare {
+        /// Evaluation directory A (of `vtla-eval success`).
+        a: PathBuf,
+        /// Evaluation directory B.
+        b: PathBuf,
+        /// Also write the comparison as JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Grounding audit of a vtla or fusion run over a task set: dominance,
+    /// top-5 hit, ID-swap shift, Q/K retrieval, localisation error, JS
+    /// separation, for both fusion layers and every head; with --baseline,
+    /// task-paired differences. Writes grounding.jsonl, grounding.json,
+    /// report.md and the attention figures of one task.
+    Grounding(GroundingArgs),
+    /// One report over several evaluation directories: Success@K curves with
+    /// seed bands, per-family bars and the paired comparison of the first
+    /// against each other.
+    Report {
+        /// Output directory (report.md, success.png, families.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Report title.
+        #[arg(long, default_value = "Success@K")]
+        title: String,
+        /// Evaluation directories (the first is compared with each other).
+        #[arg(required = true)]
+        evals: Vec<PathBuf>,
+    },
+    /// Robustness of each trace of a signals file under one formula.
+    ///
+    /// Prints `{"robustness": [rho_0, ...]}`: the exact robustness at t = 0 of
+    /// each trace (with --all-times, one array per trace). A trace satisfies
+    /// the formula when its value is > 0. Infinities are written "inf"/"-inf".
+    ///
+    /// Example:
+    ///   vtla-eval robustness --formula '(F[0,50] inA & G[0,63] !inO)' --signals sig.json
+    #[command(verbatim_doc_comment)]
+    Robustness {
+        /// The formula, e.g. `(!inB U[5,40] (inA | inC))`: F[a,b], G[a,b], U[a,b]
+        /// (integer steps), `!`, `&`, `|`, parentheses, true, false, predicate names.
+        #[arg(long)]
+        formula: String,
+        /// JSON file `{"traces": [{"<predicate>": [h(0), h(1), ...], ...}, ...]}`
+        /// with one value per step (numbers, or "inf"/"-inf"); all signals of all
+        /// traces the same length.
+        #[arg(long, value_name = "FILE.json")]
+        signals: PathBuf,
+        /// Print the robustness at every step instead of only t = 0.
+        #[arg(long)]
+        all_times: bool,
+        /// Print the smooth (log-sum-exp) robustness with this temperature
+        /// instead of the exact one (the reference uses 500 for Panda, 5000 for
+        /// AntMaze).
+        #[arg(long, value_name = "TAU")]
+        smooth: Option<f64>,
+    },
+}
+
+#[derive(Debug, ClapArgs)]
+struct SuccessArgs {
+    /// Run directory (its latest checkpoint) or a checkpoint file.
+    #[arg(long)]
+    run: PathBuf,
+    /// Dataset directory.
+    #[arg(long)]
+    data: PathBuf,
+    #[command(flatten)]
+    set: SetArgs,
+    /// Candidate budgets (default: 1,16,64,128,256,512,1024 Panda; 1,16,64,128,256 AntMaze).
+    #[arg(long, value_delimiter = ',')]
+    k: Option<Vec<usize>>,
+    /// Sampling seeds.
+    #[arg(long, value_delimiter = ',', default_values_t = eval::DEFAULT_SEEDS)]
+    seeds: Vec<u64>,
+    /// Euler steps N_s (default: the run's sample_steps, 100 in both presets).
+    #[arg(long)]
+    steps: Option<i64>,
+    /// Candidates integrated per batch (default: the run's sample_batch);
+    /// part of the result's identity, since chunk j's noise is keyed by j.
+    #[arg(long)]
+    sample_batch: Option<i64>,
+    /// Device: cpu, cuda, or auto.
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// libtorch CPU threads (default: libtorch's choice). On a busy machine 1
+    /// avoids OpenMP threads spinning against other processes.
+    #[arg(long)]
+    threads: Option<i32>,
+    /// Intervention on the model input: dual, custom-only, birds-eye-only,
+    /// map-only, targets-only, zero-images, id-swap, colour-perm, id-perm,
+    /// joint-perm, branches-K.
+    #[arg(long, default_value = "dual")]
+    intervention: Intervention,
+    /// Also report the strict verdict (Panda: joint/velocity limits and a
+    /// collision-free sweep; AntMaze: the candidate executed in the ant).
+    #[arg(long)]
+    strict: bool,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, ClapArgs)]
+struct GroundingArgs {
+    /// Run directory (vtla or fusion model).
+    #[arg(long)]
+    run: PathBuf,
+    /// A second run to pair with (e.g. the fusion baseline).
+    #[arg(long)]
+    baseline: Option<PathBuf>,
+    /// Dataset directory.
+    #[arg(long)]
+    data: PathBuf,
+    #[command(flatten)]
+    set: SetArgs,
+    /// Record whose attention figures are drawn (default: the set's first task).
+    #[arg(long)]
+    show_record: Option<u64>,
+    /// Device.
+    #[arg(long, value_enum, default_value = "auto")]
+    device: DeviceChoice,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn robustness(
+    formula: &str,
+    signals: &PathBuf,
+    all_times: bool,
+    smooth: Option<f64>,
+) -> Result<()> {
+    let formula: Formula = formula.parse().context("invalid --formula")?;
+    let text = std::fs::read_to_string(signals)
+        .with_context(|| format!("cannot read signals file {}", signals.display()))?;
+    let file = SignalsFile::from_json(&text)
+        .with_context(|| format!("invalid signals file {}", signals.display()))?;
+    let names = formula.predicates();
+    file.check_predicates(&names).with_context(|| {
+        format!(
+            "signals file {} does not fit the formula",
+            signals.display()
+        )
+    })?;
+    let results: Vec<Vec<f64>> = match smooth {
+        None => {
+            let monitor = Monitor::<f64>::new(&formula);
+            let traces = file
+                .traces
+                .iter()
+                .map(|t| monitor.trace_from_columns(t))
+                .collect::<Result<Vec<_>, _>>()?;
+            if all_times {
+                monitor.robustness_trace_batch(&traces)
+            } else {
+                monitor
+                    .robustness_batch(&traces)
+                    .into_iter()
+                    .map(|r| vec![r])
+                    .collect()
+            }
+        }
+        Some(tau) => {
+            anyhow::ensure!(
+                tau > 0.0 && tau.is_finite(),
+                "--smooth needs a positive temperature, got {tau}"
+            );
+            let monitor = SmoothMonitor::<f64>::new(&formula, tau);
+            let mut ws = SmoothWorkspace::default();
+            file.traces
+                .iter()
+                .map(|t| {
+                    let trace = monitor.trace_from_columns(t)?;
+                    Ok(if all_times {
+                        monitor.robustness_trace(&trace)
+                    } else {
+                        vec![monitor.robustness(&mut ws, &trace)]
+                    })
+                })
+                .collect::<Result<_, vtla::stl::StlError>>()?
+        }
+    };
+    println!("{}", robustness_json(&results, all_times));
+    Ok(())
+}
+
+
+fn bar(total: u64, done: u64, msg: &str) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
+    if let Ok(style) =
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}]")
+    {
+        pb.set_style(style);
+    }
+    pb.set_position(done);
+    pb.set_message(msg.to_owned());
+    pb
+}
+
+/// The machine, for runtime lines: CPU model and cores, or the CUDA device.
+fn machine(device: tch::Device) -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match device {
+        tch::Device::Cuda(i) => format!("CUDA device {i} ({cpu} host)"),
+        _ => format!("{cpu}, {cores} cores, CPU only"),
+    }
+}
+
+fn tasks(data: &Path, set: &SetArgs) -> Result<()> {
+    let ds = Dataset::open(data).with_context(|| format!("opening dataset {}", data.display()))?;
+    let id = vtla_learn::train::dataset_id(data)?;
+    let tasks = eval::select(&ds, &id, set.set, set.sizes())?;
+    let mut text = String::new();
+    for t in &tasks {
+        let line = serde_json::json!({
+            "key": t.key.to_string(),
+            "dataset": t.key.dataset,
+            "record": t.key.record,
+            "formula_id": t.key.formula_id,
+            "family": eval::family_name(t.family),
+        });
+        text.push_str(&line.to_string());
+        text.push('\n');
+    }
+    use std::io::Write as _;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        // A closed pipe (`| head`) is the reader's choice, not an error.
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            return Err(e).context("writing to standard output");
+        }
+        _ => {}
+    }
+    eprintln!("{} tasks ({})", tasks.len(), set.set.name());
+    Ok(())
+}
+
+fn success(a: &SuccessArgs) -> Result<()> {
+    if let Some(t) = a.threads {
+        anyhow::ensure!(t >= 1, "--threads {t}: must be >= 1");
+        tch::set_num_threads(t);
+    }
+    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let opts = SuccessOptions {
+        run: a.run.clone(),
+        data: a.data.clone(),
+        out: a.out.clone(),
+        set: a.set.set,
+        sizes: a.set.sizes(),
+        ks: a.k.clone(),
+        seeds: a.seeds.clone(),
+        steps: a.steps,
+        sample_batch: a.sample_batch,
+        device,
+        intervention: a.intervention,
+        strict: a.strict,
+    };
+    let mut pb: Option<ProgressBar> = None;
+    let (spec, results) = eval::run_success(&opts, None, &mut |p| match p {
+        Progress::Start { done, total } => {
+            pb = Some(bar(total as u64, done as u64, "tasks x seeds"));
+        }
+        Progress::Finished(r) => {
+            if let Some(pb) = &pb {
+                pb.inc(1);
+                pb.set_message(format!(
+                    "record {} seed {}: {}",
+                    r.key.record,
+                    r.seed,
+                    if r.first_success.is_some() { "solved" } else { "not solved" }
+                ));
+            }
+        }
+    })
+    .with_context(|| format!("evaluating {} into {}", a.run.display(), a.out.display()))?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    let summary = Summary::new(&spec, &results);
+    summary.write(&a.out, &machine(device))?;
+    for (k, r) in &summary.success {
+        eprintln!("Success@{k}: {:.2} +- {:.2} %", r.mean, r.std);
+    }
+    eprintln!("wrote {}", a.out.join("report.md").display());
+    Ok(())
+}
+
+fn compare(a: &Path, b: &Path, out: Option<&Path>) -> Result<()> {
+    let c = eval::compare(a, b)?;
+    print!("{}", c.markdown());
+    if let Some(out) = out {
+        let text = serde_json::to_string_pretty(&c)?;
+        std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+    }
+    Ok(())
+}
+
+fn grounding(a: &GroundingArgs) -> Result<()> {
+    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let (g, _) = Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
+    let base = a
+        .baseline
+        .as_ref()
+        .map(|b| Generator::load(b, device).with_context(|| format!("loading {}", b.display())))
+        .transpose()?;
+    let ds = Dataset::open(&a.data).with_context(|| format!("opening dataset {}", a.data.display()))?;
+    let id = vtla_learn::train::dataset_id(&a.data)?;
+    let tasks = eval::select(&ds, &id, a.set.set, a.set.sizes())?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let pb = bar(tasks.len() as u64, 0, "auditing");
+    let (mut main, mut other) = (Vec::new(), Vec::new());
+    for t in &tasks {
+        let ep = ds.record(t.key.record)?;
+        main.push(eval::audit_task(&g, &ep, t)?);
+        if let Some((bg, _)) = &base {
+            other.push(eval::audit_task(bg, &ep, t)?);
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let mut lines = String::new();
+    for t in &main {
+        lines.push_str(&serde_json::to_string(t)?);
+        lines.push('\n');
+    }
+    std::fs::write(a.out.join("grounding.jsonl"), lines)?;
+    let summary = eval::summarise(&main);
+    let paired = base.as_ref().map(|_| eval::paired_grounding(&main, &other));
+    let doc = serde_json::json!({
+        "run": a.run.display().to_string(),
+        "model": g.config.model.kind.name(),
+        "baseline": a.baseline.as_ref().map(|b| b.display().to_string()),
+        "tasks": main.len(),
+        "metrics": summary,
+        "paired_vs_baseline": paired,
+    });
+    std::fs::write(a.out.join("grounding.json"), serde_json::to_string_pretty(&doc)?)?;
+    // Figures of one task.
+    let shown = a
+        .show_record
+        .and_then(|r| main.iter().find(|t| t.task.key.record == r))
+        .or_else(|| main.iter().find(|t| t.nodes > 0 && t.swap.is_some()))
+        .or(main.first());
+    let mut md = format!(
+        "# Grounding audit: {model}\n\nRun `{run}`, dataset `{data}`, {n} tasks ({set}). Task means with 95% task-bootstrap intervals; p = two-sided sign-flip test of a zero mean (20,000 flips). `layerL` = fusion layer L (the last is the one the grounding loss trains), head-averaged unless a head is named.\n\n| metric | tasks | mean | 95% interval | p (vs 0) |\n| --- | --- | --- | --- | --- |\n",
+        model = g.config.model.kind.name(),
+        run = a.run.display(),
+        data = a.data.display(),
+        n = main.len(),
+        set = a.set.set.name()
+    );
+    for m in &summary {
+        md.push_str(&format!(
+            "| {} | {} | {:.3} | [{:.3}, {:.3}] | {:.4} |\n",
+            m.metric, m.tasks, m.value.mean, m.value.lo, m.value.hi, m.p_zero
+        ));
+    }
+    if let (Some(p), Some(b)) = (&paired, &a.baseline) {
+        md.push_str(&format!(
+            "\nTask-paired differences against `{}`:\n\n| metric | tasks | difference | 95% interval | p |\n| --- | --- | --- | --- | --- |\n",
+            b.display()
+        ));
+        for m in p {
+            md.push_str(&format!(
+                "| {} | {} | {:+.3} | [{:.3}, {:.3}] | {:.4} |\n",
+                m.metric, m.tasks, m.value.mean, m.value.lo, m.value.hi, m.p_zero
+            ));
+        }
+    }
+    if let Some(t) = shown {
+        let ep = ds.record(t.task.key.record)?;
+        let rows: Vec<String> = t.ap_nodes.iter().map(|(n, o)| format!("node {n} (O{o})")).collect();
+        let cols: Vec<String> = t.objects.iter().map(|o| format!("O{o}")).collect();
+        let mark = |swapped: bool| -> Vec<usize> {
+            t.ap_nodes
+                .iter()
+                .map(|&(_, o)| {
+                    let o = match (swapped, t.swap) {
+                        (true, Some((x, y))) if o == x => y,
+                        (true, Some((x, y))) if o == y => x,
+                        _ => o,
+                    };
+                    t.objects.iter().position(|&c| c == o).unwrap_or(usize::MAX)
+                })
+                .collect()
+        };
+        let swap_title = t
+            .swap
+            .map(|(x, y)| format!("graph ids O{x} <-> O{y} swapped"))
+            .unwrap_or_else(|| "no swap (one object)".into());
+        vtla_learn::plot::attention_matrices(
+            &[
+                ("original graph".into(), t.matrix.clone(), mark(false)),
+                (swap_title, t.matrix_swapped.clone(), mark(true)),
+            ],
+            &rows,
+            &cols,
+            &a.out.join("attention-matrix.png"),
+        )?;
+        let images: Vec<image::RgbImage> = ep
+            .record
+            .views
+            .iter()
+            .filter_map(|v| {
+                ep.image(&v.name, &g.config.data.palette)
+                    .or_else(|| ep.image(&v.name, "none"))
+                    .and_then(|i| i.decode(ep.index()).ok())
+            })
+            .collect();
+        let maps = eval::attention_maps(&g, &ep)?;
+        let rows: Vec<(String, Vec<Vec<f64>>)> = maps
+            .into_iter()
+            .take(6)
+            .map(|(n, o, m)| (format!("node {n} -> O{o}"), m))
+            .collect();
+        vtla_learn::plot::attention_heatmaps(
+            &images,
+            &rows,
+            g.config.model.grid as usize,
+            &a.out.join("attention-heatmap.png"),
+        )?;
+        md.push_str(&format!(
+            "\nRecord {} (formula `{}`): AP-to-object attention mass (final layer, head average) before and after the graph-only id swap, outlined cells = the object the graph names; and the attention of each AP node over both views.\n\n![matrices](attention-matrix.png)\n\n![heatmaps](attention-heatmap.png)\n",
+            t.task.key.record, ep.record.formula
+        ));
+    }
+    std::fs::write(a.out.join("report.md"), md)?;
+    for m in summary.iter().filter(|m| !m.metric.contains(".head")) {
+        eprintln!("{}: {:.3} [{:.3}, {:.3}]", m.metric, m.value.mean, m.value.lo, m.value.hi);
+    }
+    eprintln!("wrote {}", a.out.join("report.md").display());
+    Ok(())
+}
+
+fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut curves = Vec::new();
+    let mut bars = Vec::new();
+    let mut md = format!("# {title}\n\n");
+    let mut summaries = Vec::new();
+    for e in evals {
+        let spec = eval::read_spec(e)?;
+        let results = eval::read_results(e)?;
+        if results.is_empty() {
+            bail!("{} has no finished task", e.display());
+        }
+        let s = Summary::new(&spec, &results);
+        let label = format!("{} ({})", spec.model, spec.intervention.label(spec.domain));
+        curves.push((label.clone(), s.curve()));
+        let kmax = spec.ks.last().copied().unwrap_or(1);
+        bars.push((
+            label,
+            s.per_family
+                .iter()
+                .filter_map(|(f, by_k)| by_k.get(&kmax).map(|r| (f.clone(), r.mean)))
+                .collect::<Vec<_>>(),
+        ));
+        summaries.push((e.clone(), s));
+    }
+    vtla_learn::plot::success_curves(&curves, title, &out.join("success.png"))?;
+    vtla_learn::plot::family_bars(&bars, &format!("{title}: per family at max K"), &out.join("families.png"))?;
+    md.push_str("Success@K (%), mean +- sample std over seeds:\n\n| K |");
+    for (e, s) in &summaries {
+        md.push_str(&format!(" {} ({}) |", s.spec.model, e.display()));
+    }
+    md.push_str("\n| --- |");
+    for _ in &summaries {
+        md.push_str(" --- |");
+    }
+    md.push('\n');
+    let ks: Vec<usize> = summaries[0].1.spec.ks.clone();
+    for k in &ks {
+        md.push_str(&format!("| {k} |"));
+        for (_, s) in &summaries {
+            match s.success.get(k) {
+                Some(r) => md.push_str(&format!(" {:.2} +- {:.2} |", r.mean, r.std)),
+                None => md.push_str(" - |"),
+            }
+        }
+        md.push('\n');
+    }
+    md.push_str("\n![Success@K](success.png)\n\n![per family](families.png)\n");
+    for other in evals.iter().skip(1) {
+        let c = eval::compare(&evals[0], other)?;
+        md.push_str(&format!("\n## {} vs {}\n\n{}", evals[0].display(), other.display(), c.markdown()));
+    }
+    for (e, s) in &summaries {
+        md.push_str(&format!(
+            "\n`{}`: {:.2} s sampling + {:.3} s scoring per task and seed (scoring {:.2}% of the runtime).\n",
+            e.display(),
+            s.sampling_s,
+            s.scoring_s,
+            100.0 * s.scoring_share
+        ));
+    }
+    std::fs::write(out.join("report.md"), md)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(())
+}
+
+fn run(args: Args) -> Result<()> {
+    match args.command {
+        Command::Tasks { data, set } => tasks(&data, &set),
+        Command::Success(a) => success(&a),
+        Command::Compare { a, b, out } => compare(&a, &b, out.as_deref()),
+        Command::Grounding(a) => grounding(&a),
+        Command::Report { out, title, evals } => report(&out, &title, &evals),
+        Command::Robustness {
+            formula,
+            signals,
+            all_times,
+            smooth,
+        } => robustness(&formula, &signals, all_times, smooth),
+    }
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,36 @@
+//! The evaluation protocol of `vtla-eval` (REFERENCE section 6).
+//!
+//! Data flow: a dataset's index -> [`TaskSet`] selection ([`select`]) ->
+//! per task and seed, the episode (possibly changed by an [`Intervention`])
+//! -> a trained [`crate::Generator`] samples `max K` candidates -> the core
+//! scorers ([`TaskScorer`]) -> [`TaskResult`] lines in `OUT/tasks.jsonl` ->
+//! [`Summary`] (`summary.json`, `report.md`, figures) and paired
+//! [`compare`]isons; [`audit_task`] measures the grounding of the
+//! graph-to-vision attention.
+//!
+//! Principal types: [`TaskSet`], [`TaskKey`], [`Intervention`],
+//! [`SuccessOptions`] / [`run_success`], [`TaskResult`], [`Summary`],
+//! [`Comparison`], [`TaskGrounding`]; statistics in [`stats`].
+
+mod compare;
+mod grounding_audit;
+pub mod intervention;
+mod scorer;
+pub mod stats;
+mod success;
+mod summary;
+mod task_set;
+
+pub use compare::{CompareError, Comparison, PairedEffect, compare, paired};
+pub use grounding_audit::{
+    HeadMetrics, LayerMetrics, MetricSummary, TaskGrounding, attention_maps, audit_task, headline,
+    js_divergence, paired as paired_grounding, summarise,
+};
+pub use intervention::{Intervention, ViewRenderer};
+pub use scorer::{ScoredTask, TaskScorer};
+pub use success::{
+    DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks, model_input,
+    prefix_success, read_results, read_spec, run_success,
+};
+pub use summary::{Rate, Summary, family_name};
+pub use task_set::{SetSizes, Task, TaskKey, TaskSet, TaskSetError, select};

@@ -1,0 +1,98 @@
+//! [`TaskScorer`]: scores candidate trajectories of one task with the core
+//! library's scorers (the same code datagen verifies demonstrations with).
+//!
+//! Candidate layouts are the model's (see `data::cache`):
+//! - Panda `[64, 14]`, row `t` = `[q_{t+1}, u_t]`: the scored joint path is
+//!   `q_0` (the task's initial state) followed by the 64 generated states.
+//! - AntMaze `[512, 10]`, row `t` = `[x_t, y_t, a_t]`: the scored path is the
+//!   512 generated `(x, y)`.
+//!
+//! [`TaskScorer::robustness`] is the paper's success criterion (exact
+//! robustness at t = 0 > 0). [`TaskScorer::strict`] is the stricter verdict
+//! reported beside it (see its docs).
+
+use vtla::episode::{Domain, Episode};
+use vtla::eval::{PandaScorer, antmaze_robustness};
+use vtla::stl::{ApTable, Formula};
+
+use crate::error::{LearnError, Result};
+
+/// Scores candidates of one domain.
+#[derive(Debug)]
+pub struct TaskScorer {
+    domain: Domain,
+    panda: Option<PandaScorer>,
+}
+
+/// One task as the scorer needs it.
+#[derive(Debug)]
+pub struct ScoredTask<'a> {
+    /// The task's formula (as stored, never an intervened copy).
+    pub formula: &'a Formula,
+    /// Its predicate table.
+    pub aps: &'a ApTable,
+    /// The initial ego state (Panda `q_0`; AntMaze the 29-d observation).
+    pub ego: &'a [f32],
+    /// The episode (scene objects, start state).
+    pub episode: &'a Episode,
+}
+
+impl TaskScorer {
+    /// The scorer of `domain`.
+    pub fn new(domain: Domain) -> Result<TaskScorer> {
+        let panda = match domain {
+            Domain::Panda => Some(PandaScorer::new().map_err(|e| LearnError::Dataset {
+                path: "<embedded Panda URDF>".into(),
+                reason: e.to_string(),
+            })?),
+            Domain::Antmaze => None,
+        };
+        Ok(TaskScorer { domain, panda })
+    }
+
+    /// The joint path `q_0 ..= q_64` of a Panda candidate (`rows` of 14).
+    pub fn panda_states(ego: &[f32], rows: &[f32]) -> Vec<[f64; 7]> {
+        let mut q = Vec::with_capacity(rows.len() / 14 + 1);
+        let mut q0 = [0.0; 7];
+        for (a, b) in q0.iter_mut().zip(ego) {
+            *a = *b as f64;
+        }
+        q.push(q0);
+        for r in rows.chunks_exact(14) {
+            let mut qt = [0.0; 7];
+            for (a, b) in qt.iter_mut().zip(r) {
+                *a = *b as f64;
+            }
+            q.push(qt);
+        }
+        q
+    }
+
+    /// The xy path of an AntMaze candidate (`rows` of 10).
+    pub fn antmaze_path(rows: &[f32]) -> Vec<[f64; 2]> {
+        rows.chunks_exact(10)
+            .map(|r| [r[0] as f64, r[1] as f64])
+            .collect()
+    }
+
+    /// Exact robustness at t = 0 of one candidate (`rows`: its `[T * D]`
+    /// values); NaN is reported as `-inf`.
+    pub fn robustness(&self, task: &ScoredTask<'_>, rows: &[f32]) -> f64 {
+        let rho = match (self.domain, &self.panda) {
+            (Domain::Panda, Some(p)) => {
+                p.robustness(task.formula, task.aps, &Self::panda_states(task.ego, rows))
+            }
+            (Domain::Antmaze, _) => {
+                antmaze_robustness(task.formula, task.aps, &Self::antmaze_path(rows))
+            }
+            (Domain::Panda, None) => f64::NEG_INFINITY,
+        };
+        if rho.is_nan() { f64::NEG_INFINITY } else { rho }
+    }
+
+    /// The strict verdict of a candidate whose formula robustness is > 0
+    /// (wired to the core verdicts in the next change).
+    pub fn strict(&self, _task: &ScoredTask<'_>, _rows: &[f32]) -> bool {
+        false
+    }
+}

@@ -1,0 +1,500 @@
+//! [`run_success`]: Success@K of one trained run on a fixed task set
+//! (REFERENCE section 6), written to an output directory that resumes.
+//!
+//! Per task and sampling seed the model draws one candidate sequence of
+//! `max K` ([`crate::Generator::sample_input`], noise keyed by
+//! `(mix(seed, record), chunk)`); Success@k uses its first `k` (nested
+//! prefixes): a task succeeds at `k` when one of its first `k` candidates has
+//! exact robustness at t = 0 > 0 under the task's formula, scored by the core
+//! scorer ([`super::TaskScorer`]). Interventions change only the model input.
+//!
+//! `OUT/eval.json` holds the resolved [`EvalSpec`]; `OUT/tasks.jsonl` one
+//! [`TaskResult`] per (task, seed), appended and flushed as each finishes, so
+//! a rerun skips finished pairs (a torn last line is dropped) and a rerun with
+//! another spec is refused. `summary.json` and `report.md` are written by
+//! [`super::Summary`].
+
+use std::collections::BTreeSet;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+use vtla::episode::{Dataset, Domain};
+
+use super::intervention::{self, Intervention, ViewRenderer};
+use super::scorer::{ScoredTask, TaskScorer};
+use super::task_set::{self, SetSizes, Task, TaskKey, TaskSet};
+use crate::data::{TensorCache, condition_input};
+use crate::error::{LearnError, Result};
+use crate::train::{cache_spec, dataset_id};
+use crate::{Generator, mix};
+
+/// Version of the files this module writes.
+pub const EVAL_FORMAT: u32 = 1;
+
+/// The protocol's candidate budgets per domain.
+pub fn default_ks(domain: Domain) -> Vec<usize> {
+    match domain {
+        Domain::Panda => vec![1, 16, 64, 128, 256, 512, 1024],
+        Domain::Antmaze => vec![1, 16, 64, 128, 256],
+    }
+}
+
+/// The protocol's sampling seeds.
+pub const DEFAULT_SEEDS: [u64; 3] = [1007, 2027, 3407];
+
+/// Everything that determines an evaluation's results.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalSpec {
+    /// File format version.
+    pub format: u32,
+    /// Domain.
+    pub domain: Domain,
+    /// Model kind of the run.
+    pub model: String,
+    /// Run directory (as given; not compared on resume).
+    pub run: String,
+    /// Checkpoint file name and its optimiser step.
+    pub checkpoint: String,
+    /// Step of that checkpoint.
+    pub checkpoint_step: u64,
+    /// Dataset directory (as given; not compared on resume).
+    pub data: String,
+    /// Dataset id.
+    pub dataset: String,
+    /// Task set.
+    pub set: TaskSet,
+    /// Its sizes.
+    pub sizes: SetSizes,
+    /// Candidate budgets, ascending.
+    pub ks: Vec<usize>,
+    /// Sampling seeds.
+    pub seeds: Vec<u64>,
+    /// Euler steps.
+    pub steps: i64,
+    /// Candidates integrated per batch (the noise of chunk `j` is keyed by
+    /// `j`, so results depend on it; default: the run's `sample_batch`).
+    pub sample_batch: i64,
+    /// Intervention.
+    pub intervention: Intervention,
+    /// Whether the strict verdict is computed.
+    pub strict: bool,
+    /// Git revision of the evaluating build (not compared on resume).
+    pub git_revision: String,
+}
+
+impl EvalSpec {
+    /// The fields a resumed evaluation must share.
+    fn identity(&self) -> EvalSpec {
+        EvalSpec {
+            run: String::new(),
+            data: String::new(),
+            git_revision: String::new(),
+            ..self.clone()
+        }
+    }
+}
+
+/// The result of one (task, seed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskResult {
+    /// Task key.
+    pub key: TaskKey,
+    /// Formula family code.
+    pub family: u32,
+    /// Sampling seed.
+    pub seed: u64,
+    /// Candidate budgets.
+    pub ks: Vec<usize>,
+    /// Success@k per budget.
+    pub success: Vec<bool>,
+    /// Index of the first candidate with robustness > 0.
+    pub first_success: Option<usize>,
+    /// Strict success@k per budget (when computed).
+    pub strict_success: Option<Vec<bool>>,
+    /// Index of the first candidate passing the strict verdict.
+    pub first_strict: Option<usize>,
+    /// Best robustness over all candidates (`None` = -inf).
+    pub best_robustness: Option<f64>,
+    /// Index of the best candidate.
+    pub best_index: usize,
+    /// Seconds spent sampling the candidates.
+    pub sampling_s: f64,
+    /// Seconds spent scoring them (formula robustness).
+    pub scoring_s: f64,
+    /// Seconds spent on the strict verdict.
+    pub strict_s: f64,
+    /// Whether the intervention changed this task's input.
+    pub intervened: bool,
+    /// The best candidate, `[T][D]` in the dataset's units.
+    pub best_trajectory: Vec<Vec<f32>>,
+}
+
+/// Options of [`run_success`].
+#[derive(Clone, Debug)]
+pub struct SuccessOptions {
+    /// Run directory (latest checkpoint) or checkpoint file.
+    pub run: PathBuf,
+    /// Dataset directory.
+    pub data: PathBuf,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Task set.
+    pub set: TaskSet,
+    /// Its sizes.
+    pub sizes: SetSizes,
+    /// Candidate budgets (`None`: the domain's).
+    pub ks: Option<Vec<usize>>,
+    /// Sampling seeds.
+    pub seeds: Vec<u64>,
+    /// Euler steps (`None`: the run's `sample_steps`).
+    pub steps: Option<i64>,
+    /// Candidates per sampling batch (`None`: the run's `sample_batch`).
+    pub sample_batch: Option<i64>,
+    /// Device.
+    pub device: Device,
+    /// Intervention.
+    pub intervention: Intervention,
+    /// Compute the strict verdict too.
+    pub strict: bool,
+}
+
+/// Progress of [`run_success`].
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// `done` of `total` (task, seed) pairs are finished before starting.
+    Start {
+        /// Already finished.
+        done: usize,
+        /// All pairs.
+        total: usize,
+    },
+    /// One pair finished.
+    Finished(&'a TaskResult),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> LearnError + '_ {
+    move |source| LearnError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+fn bad_out(out: &Path, reason: String) -> LearnError {
+    LearnError::Run {
+        path: out.to_owned(),
+        reason,
+    }
+}
+
+/// Reads `OUT/tasks.jsonl`, truncating a torn last line; a corrupt earlier
+/// line is an error naming its line.
+pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
+    let path = out.join("tasks.jsonl");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(&path)(e)),
+    };
+    let mut results = Vec::new();
+    let mut good = 0usize;
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    for (i, line) in lines.iter().enumerate() {
+        let complete = line.ends_with('\n');
+        match serde_json::from_str::<TaskResult>(line.trim_end()) {
+            Ok(r) if complete => {
+                results.push(r);
+                good += line.len();
+            }
+            _ if i + 1 == lines.len() => {
+                // A line cut short by an interruption: drop it.
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&path)
+                    .map_err(io(&path))?;
+                f.set_len(good as u64).map_err(io(&path))?;
+                tracing::warn!("{}: dropped a torn last line", path.display());
+            }
+            Err(e) => {
+                return Err(bad_out(
+                    out,
+                    format!("tasks.jsonl line {}: {e}", i + 1),
+                ));
+            }
+            Ok(_) => unreachable_line(),
+        }
+    }
+    Ok(results)
+}
+
+/// A complete line always parses above; kept out of line for clarity.
+fn unreachable_line() {}
+
+/// Reads `OUT/eval.json`.
+pub fn read_spec(out: &Path) -> Result<EvalSpec> {
+    let path = out.join("eval.json");
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text).map_err(|e| bad_out(out, format!("eval.json: {e}")))
+}
+
+/// Success@k of a first-success index for each budget.
+pub fn prefix_success(first: Option<usize>, ks: &[usize]) -> Vec<bool> {
+    ks.iter().map(|&k| first.is_some_and(|i| i < k)).collect()
+}
+
+/// Runs (or resumes) the evaluation; returns every result of OUT.
+pub fn run_success<'r>(
+    opts: &SuccessOptions,
+    mut renderer: Option<&mut (dyn ViewRenderer + 'r)>,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<(EvalSpec, Vec<TaskResult>)> {
+    let (mut g, ck) = Generator::load(&opts.run, opts.device)?;
+    if let Some(b) = opts.sample_batch {
+        if b < 1 {
+            return Err(bad_out(&opts.out, format!("--sample-batch {b}: must be >= 1")));
+        }
+        g.config.train.sample_batch = b;
+    }
+    let ds = Dataset::open(&opts.data)?;
+    let domain = ds.index().domain;
+    if domain != g.config.domain {
+        return Err(bad_out(
+            &opts.out,
+            format!(
+                "run {} was trained on {:?}, dataset {} is {:?}",
+                opts.run.display(),
+                g.config.domain,
+                opts.data.display(),
+                domain
+            ),
+        ));
+    }
+    let mut ks = opts.ks.clone().unwrap_or_else(|| default_ks(domain));
+    ks.sort_unstable();
+    ks.dedup();
+    if ks.first().is_none_or(|&k| k == 0) {
+        return Err(bad_out(&opts.out, "--k needs budgets >= 1".into()));
+    }
+    if opts.seeds.is_empty() {
+        return Err(bad_out(&opts.out, "--seeds needs at least one seed".into()));
+    }
+    let did = dataset_id(&opts.data)?;
+    let tasks = task_set::select(&ds, &did, opts.set, opts.sizes).map_err(|e| LearnError::Dataset {
+        path: opts.data.clone(),
+        reason: e.to_string(),
+    })?;
+    let steps = opts.steps.unwrap_or(g.config.train.sample_steps);
+    let spec = EvalSpec {
+        format: EVAL_FORMAT,
+        domain,
+        model: g.config.model.kind.name().to_owned(),
+        run: opts.run.display().to_string(),
+        checkpoint: crate::train::checkpoint::file_name(ck.step),
+        checkpoint_step: ck.step,
+        data: opts.data.display().to_string(),
+        dataset: did,
+        set: opts.set,
+        sizes: opts.sizes,
+        ks: ks.clone(),
+        seeds: opts.seeds.clone(),
+        steps,
+        sample_batch: g.config.train.sample_batch,
+        intervention: opts.intervention,
+        strict: opts.strict,
+        git_revision: crate::GIT_REVISION.to_owned(),
+    };
+    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    let spec_path = opts.out.join("eval.json");
+    if spec_path.exists() {
+        let old = read_spec(&opts.out)?;
+        if old.identity() != spec.identity() {
+            let a = serde_json::to_value(old.identity()).unwrap_or_default();
+            let b = serde_json::to_value(spec.identity()).unwrap_or_default();
+            let diff: Vec<String> = a
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, v)| b.get(k.as_str()) != Some(v))
+                .map(|(k, v)| format!("{k}: {v} -> {}", b.get(k.as_str()).cloned().unwrap_or_default()))
+                .collect();
+            return Err(bad_out(
+                &opts.out,
+                format!(
+                    "made by another evaluation ({}); use a new --out",
+                    diff.join(", ")
+                ),
+            ));
+        }
+    } else {
+        crate::tensor_io::write_atomic(
+            &spec_path,
+            serde_json::to_string_pretty(&spec)
+                .unwrap_or_default()
+                .as_bytes(),
+        )?;
+    }
+    let mut results = read_results(&opts.out)?;
+    let wanted: BTreeSet<(TaskKey, u64)> = tasks
+        .iter()
+        .flat_map(|t| opts.seeds.iter().map(|&s| (t.key.clone(), s)))
+        .collect();
+    results.retain(|r| wanted.contains(&(r.key.clone(), r.seed)));
+    let done: BTreeSet<(TaskKey, u64)> = results.iter().map(|r| (r.key.clone(), r.seed)).collect();
+    progress(Progress::Start {
+        done: done.len(),
+        total: wanted.len(),
+    });
+    let jsonl = opts.out.join("tasks.jsonl");
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&jsonl)
+        .map_err(io(&jsonl))?;
+    let scorer = TaskScorer::new(domain)?;
+    let kmax = *ks.last().unwrap_or(&1);
+    for task in &tasks {
+        for &seed in &opts.seeds {
+            if done.contains(&(task.key.clone(), seed)) {
+                continue;
+            }
+            let r = evaluate_task(
+                &g,
+                &ds,
+                &scorer,
+                task,
+                seed,
+                &spec,
+                kmax,
+                renderer.as_deref_mut(),
+            )?;
+            let mut line = serde_json::to_string(&r).map_err(|e| bad_out(&opts.out, e.to_string()))?;
+            line.push('\n');
+            file.write_all(line.as_bytes()).map_err(io(&jsonl))?;
+            file.sync_data().map_err(io(&jsonl))?;
+            progress(Progress::Finished(&r));
+            results.push(r);
+        }
+    }
+    Ok((spec, results))
+}
+
+/// The model input of episode `ep` under intervention `iv` (sampling seed
+/// `seed` keys its permutations): the one-row condition on the model's
+/// device, the initial ego state (CPU, `[e]`) and what the intervention did.
+pub fn model_input<'r>(
+    g: &Generator,
+    ep: &vtla::episode::Episode,
+    iv: Intervention,
+    seed: u64,
+    renderer: Option<&mut (dyn ViewRenderer + 'r)>,
+) -> Result<(crate::model::ConditionInput, Tensor, intervention::Applied)> {
+    let cspec = cache_spec(&g.config);
+    let mut ep = ep.clone();
+    let applied = intervention::apply(iv, &mut ep, seed, &cspec.palette, renderer).map_err(|e| {
+        LearnError::Dataset {
+            path: ep.file.clone(),
+            reason: e.to_string(),
+        }
+    })?;
+    let cache = TensorCache::from_episodes(vec![ep], &cspec)?;
+    let ego = cache.ego.get(0);
+    let device = g.vs.device();
+    let mut input = condition_input(&cache, &Tensor::from_slice(&[0i64]), &ego.reshape([1, -1]), device);
+    let views = input.images.size()[1] as usize;
+    let mask = iv.view_mask(views);
+    if mask.iter().any(|&m| m != 1.0) {
+        let m = Tensor::from_slice(&mask)
+            .to_kind(Kind::Float)
+            .view([1, views as i64, 1, 1, 1])
+            .to_device(device);
+        input.images = &input.images * m;
+    }
+    Ok((input, ego, applied))
+}
+
+/// One (task, seed): intervene, sample, score.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_task<'r>(
+    g: &Generator,
+    ds: &Dataset,
+    scorer: &TaskScorer,
+    task: &Task,
+    seed: u64,
+    spec: &EvalSpec,
+    kmax: usize,
+    renderer: Option<&mut (dyn ViewRenderer + 'r)>,
+) -> Result<TaskResult> {
+    let original = ds.record(task.key.record)?;
+    let (input, ego, applied) =
+        model_input(g, &original, spec.intervention, seed, renderer).map_err(|e| match e {
+            LearnError::Dataset { reason, .. } => LearnError::Dataset {
+                path: PathBuf::from(&spec.data),
+                reason,
+            },
+            e => e,
+        })?;
+    let t0 = Instant::now();
+    let x = g.sample_input(&input, kmax as i64, mix(seed, task.key.record), spec.steps);
+    let sampling_s = t0.elapsed().as_secs_f64();
+    let (_, t, d) = x.size3()?;
+    let flat = Vec::<f32>::try_from(&x.flatten(0, -1))?;
+    let per = (t * d) as usize;
+    let ego_v = Vec::<f32>::try_from(&ego)?;
+    let scored = ScoredTask {
+        formula: &original.record.formula_json,
+        aps: &original.record.aps,
+        ego: &ego_v,
+        episode: &original,
+    };
+    let t1 = Instant::now();
+    let rhos: Vec<f64> = {
+        use rayon::prelude::*;
+        flat.par_chunks(per)
+            .map(|c| scorer.robustness(&scored, c))
+            .collect()
+    };
+    let scoring_s = t1.elapsed().as_secs_f64();
+    let first_success = rhos.iter().position(|&r| r > 0.0);
+    let (best_index, best) = rhos
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, f64::NEG_INFINITY));
+    let t2 = Instant::now();
+    let (strict_success, first_strict) = if spec.strict {
+        let first = rhos
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| **r > 0.0)
+            .map(|(i, _)| i)
+            .find(|&i| scorer.strict(&scored, &flat[i * per..(i + 1) * per]));
+        (Some(prefix_success(first, &spec.ks)), first)
+    } else {
+        (None, None)
+    };
+    let strict_s = t2.elapsed().as_secs_f64();
+    let best_trajectory = flat[best_index * per..(best_index + 1) * per]
+        .chunks(d as usize)
+        .map(<[f32]>::to_vec)
+        .collect();
+    Ok(TaskResult {
+        key: task.key.clone(),
+        family: task.family,
+        seed,
+        ks: spec.ks.clone(),
+        success: prefix_success(first_success, &spec.ks),
+        first_success,
+        strict_success,
+        first_strict,
+        best_robustness: best.is_finite().then_some(best),
+        best_index,
+        sampling_s,
+        scoring_s,
+        strict_s,
+        intervened: applied.changed,
+        best_trajectory,
+    })
+}

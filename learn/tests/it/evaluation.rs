@@ -1,0 +1,457 @@
+//! The evaluation protocol (`vtla_learn::eval`, `vtla-eval`): task sets,
+//! nested-prefix Success@K, summaries, paired comparisons and their abort,
+//! each intervention's effect on the model input, and the command line end
+//! to end (success, resume, refusal, compare, grounding) on a tiny trained
+//! model.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use tch::{Device, Tensor};
+use vtla::episode::{Dataset, Domain};
+use vtla::eval::PandaScorer;
+use vtla_learn::Generator;
+use vtla_learn::config::ModelKind;
+use vtla_learn::eval::{
+    self, CompareError, EvalSpec, Intervention, SetSizes, Summary, TaskKey, TaskResult, TaskSet,
+};
+use vtla_learn::train::{self, TrainOptions, dataset_id};
+
+use crate::fixture;
+
+fn key(record: u64) -> TaskKey {
+    TaskKey {
+        dataset: "d".into(),
+        record,
+        formula_id: format!("f{record}"),
+    }
+}
+
+fn result(record: u64, family: u32, seed: u64, first: Option<usize>, ks: &[usize]) -> TaskResult {
+    TaskResult {
+        key: key(record),
+        family,
+        seed,
+        ks: ks.to_vec(),
+        success: eval::prefix_success(first, ks),
+        first_success: first,
+        strict_success: None,
+        first_strict: None,
+        best_robustness: None,
+        best_index: 0,
+        sampling_s: 1.0,
+        scoring_s: 0.01,
+        strict_s: 0.0,
+        intervened: false,
+        best_trajectory: Vec::new(),
+    }
+}
+
+fn spec(ks: &[usize], seeds: &[u64]) -> EvalSpec {
+    EvalSpec {
+        format: eval::EVAL_FORMAT,
+        domain: Domain::Panda,
+        model: "vtla".into(),
+        run: "r".into(),
+        checkpoint: "c".into(),
+        checkpoint_step: 1,
+        data: "d".into(),
+        dataset: "d".into(),
+        set: TaskSet::Holdout,
+        sizes: SetSizes::default(),
+        ks: ks.to_vec(),
+        seeds: seeds.to_vec(),
+        steps: 10,
+        sample_batch: 8,
+        intervention: Intervention::Dual,
+        strict: false,
+        git_revision: String::new(),
+    }
+}
+
+#[test]
+fn success_at_k_reads_nested_prefixes_and_summaries_average_seeds() {
+    let ks = [1, 4, 16];
+    // The first satisfying candidate at index 5 counts from K = 6 on.
+    assert_eq!(eval::prefix_success(Some(5), &[1, 4, 6, 8]), [false, false, true, true]);
+    assert_eq!(eval::prefix_success(Some(0), &ks), [true, true, true]);
+    assert_eq!(eval::prefix_success(None, &ks), [false, false, false]);
+    // Two tasks, two seeds. Seed 1: task 1 solved by candidate 0, task 2 by
+    // 10. Seed 2: task 1 never, task 2 by 3. Per seed rates (%):
+    // K=1: 50, 0; K=4: 50, 50; K=16: 100, 50. Mean and sample std over seeds:
+    // 25 +- 35.355, 50 +- 0, 75 +- 35.355.
+    let rs = vec![
+        result(1, 0, 1, Some(0), &ks),
+        result(2, 2, 1, Some(10), &ks),
+        result(1, 0, 2, None, &ks),
+        result(2, 2, 2, Some(3), &ks),
+    ];
+    let s = Summary::new(&spec(&ks, &[1, 2]), &rs);
+    let sd = (2.0f64 * 25.0 * 25.0).sqrt();
+    assert_eq!(s.tasks, 2);
+    assert!(s.complete);
+    assert_eq!(s.success[&1].per_seed, [50.0, 0.0]);
+    assert!((s.success[&1].mean - 25.0).abs() < 1e-12 && (s.success[&1].std - sd).abs() < 1e-9);
+    assert!((s.success[&4].mean - 50.0).abs() < 1e-12 && s.success[&4].std.abs() < 1e-12);
+    assert!((s.success[&16].mean - 75.0).abs() < 1e-12 && (s.success[&16].std - sd).abs() < 1e-9);
+    // Per family: reach_stay is task 1 alone (K=16: 100, 0 -> 50).
+    assert!((s.per_family["reach_stay"][&16].mean - 50.0).abs() < 1e-12);
+    assert!((s.per_family["sequential"][&16].mean - 100.0).abs() < 1e-12);
+    // Scoring share = 0.01 / 1.01.
+    assert!((s.scoring_share - 0.01 / 1.01).abs() < 1e-12);
+    // A missing seed marks the summary incomplete.
+    let partial = Summary::new(&spec(&ks, &[1, 2]), &rs[..3]);
+    assert!(!partial.complete);
+}
+
+#[test]
+fn paired_comparison_matches_hand_values_and_aborts_on_a_key_mismatch() {
+    let ks = [1, 8];
+    // Four tasks, one seed. A solves all at K=8 and tasks 1-2 at K=1; B
+    // solves tasks 1-2 at K=8 and none at K=1. Per-task differences (pp):
+    // K=1: 100, 100, 0, 0 -> mean 50; K=8: 0, 0, 100, 100 -> mean 50.
+    let a: Vec<TaskResult> = (1..=4)
+        .map(|r| result(r, 0, 7, Some(if r <= 2 { 0 } else { 5 }), &ks))
+        .collect();
+    let b: Vec<TaskResult> = (1..=4)
+        .map(|r| result(r, 0, 7, if r <= 2 { Some(5) } else { None }, &ks))
+        .collect();
+    let c = eval::paired(("a", &a, &ks), ("b", &b, &ks)).unwrap();
+    assert_eq!(c.tasks, 4);
+    let e1 = &c.effects[0];
+    assert_eq!((e1.k, e1.a, e1.b), (1, 50.0, 0.0));
+    assert!((e1.diff.mean - 50.0).abs() < 1e-12);
+    // The bootstrap of {100, 100, 0, 0} stays within [0, 100] and its
+    // percentiles lie on the multiples of 25 the resampled means can take.
+    assert!(e1.diff.lo >= 0.0 && e1.diff.hi <= 100.0 && e1.diff.lo < 50.0 && e1.diff.hi > 50.0);
+    // Sign flips of {100, 100, 0, 0}: |mean| reaches 50 only when both
+    // non-zero differences share a sign: p = 2/4 = 0.5.
+    assert!((e1.p - 0.5).abs() < 0.02, "p = {}", e1.p);
+    // Seeds are averaged within a task before pairing.
+    let a2: Vec<TaskResult> = a
+        .iter()
+        .cloned()
+        .chain((1..=4).map(|r| result(r, 0, 8, None, &ks)))
+        .collect();
+    let c2 = eval::paired(("a", &a2, &ks), ("b", &b, &ks)).unwrap();
+    assert!((c2.effects[0].a - 25.0).abs() < 1e-12);
+    // Different task keys abort, naming the counts.
+    let mut other = b.clone();
+    other[3].key.record = 99;
+    match eval::paired(("a", &a, &ks), ("b", &other, &ks)) {
+        Err(CompareError::KeyMismatch { only_a, only_b, .. }) => assert_eq!((only_a, only_b), (1, 1)),
+        r => panic!("expected a key mismatch, got {r:?}"),
+    }
+    assert!(matches!(
+        eval::paired(("a", &a, &[1]), ("b", &b, &[8])),
+        Err(CompareError::NoCommonK { .. })
+    ));
+}
+
+#[test]
+fn task_sets_are_fixed_disjoint_and_never_trained_on() {
+    let data = fixture::panda();
+    let ds = Dataset::open(data).unwrap();
+    let id = dataset_id(data).unwrap();
+    // The documented rule, applied by hand to the index: validation records
+    // in record order, first record of each formula.
+    let mut val: Vec<_> = ds.split("val").collect();
+    val.sort_by_key(|e| e.record);
+    let mut seen = BTreeSet::new();
+    let firsts: Vec<u64> = val
+        .iter()
+        .filter(|e| seen.insert(e.formula_id.clone()))
+        .map(|e| e.record)
+        .collect();
+    assert!(firsts.len() >= 2, "fixture needs two validation formulas, has {}", firsts.len());
+    let sizes = SetSizes {
+        holdout_offset: 1,
+        panda: 1,
+        antmaze: 1,
+    };
+    let hold = eval::select(&ds, &id, TaskSet::Holdout, sizes).unwrap();
+    let tune = eval::select(&ds, &id, TaskSet::Tune, sizes).unwrap();
+    let all = eval::select(&ds, &id, TaskSet::All, sizes).unwrap();
+    assert_eq!(hold.len(), 1);
+    assert_eq!(hold[0].key.record, val[1].record);
+    assert_eq!(tune[0].key.record, firsts.iter().copied().find(|&r| r != hold[0].key.record).unwrap());
+    assert_ne!(hold[0].key.formula_id, tune[0].key.formula_id);
+    assert_eq!(all.len(), 2);
+    assert_eq!(all[0], hold[0]);
+    assert_eq!(all[1], tune[0]);
+    let train: BTreeSet<&str> = ds.split("train").map(|e| e.formula_id.as_str()).collect();
+    for t in &all {
+        assert!(!train.contains(t.key.formula_id.as_str()), "{} is trained on", t.key);
+        assert_eq!(t.key.dataset, id);
+    }
+    // The protocol's sizes need more validation formulas than 16 records have.
+    let err = eval::select(&ds, &id, TaskSet::Holdout, SetSizes::default()).unwrap_err();
+    assert!(err.to_string().contains("needs 128 distinct validation formulas"), "{err}");
+    assert!(eval::select(&ds, &id, TaskSet::Antmaze64, sizes).is_err());
+}
+
+/// A tiny vtla model trained briefly on the Panda fixture, made once.
+fn trained_panda() -> &'static Path {
+    static RUN: OnceLock<tempfile::TempDir> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let tmp = tempfile::tempdir().unwrap();
+        let run = tmp.path().join("run");
+        let o = TrainOptions {
+            data: fixture::panda().to_owned(),
+            out: run,
+            config: fixture::tiny(Domain::Panda, ModelKind::Vtla, 30),
+            device: Device::Cpu,
+            stop_after: None,
+        };
+        train::train(&o, &mut |_| {}).unwrap();
+        tmp
+    })
+    .path()
+}
+
+fn run_path() -> PathBuf {
+    trained_panda().join("run")
+}
+
+fn f32s(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(&t.flatten(0, -1)).unwrap()
+}
+
+#[test]
+fn interventions_change_exactly_the_inputs_they_name() {
+    let (g, _) = Generator::load(&run_path(), Device::Cpu).unwrap();
+    let ds = Dataset::open(fixture::panda()).unwrap();
+    // A record whose graph references two objects.
+    let ep = (0..ds.len())
+        .map(|k| ds.get(k).unwrap())
+        .find(|ep| {
+            let ids: BTreeSet<u32> = ep.record.graph.object_nodes.iter().map(|p| p.1).collect();
+            ids.len() >= 2
+        })
+        .expect("a record referencing two objects");
+    let input = |iv| eval::model_input(&g, &ep, iv, 1007, None).unwrap();
+    let (base, ego0, _) = input(Intervention::Dual);
+    let feats = |i: &vtla_learn::model::ConditionInput| f32s(&i.features);
+    let n = base.features.size()[1] as usize;
+
+    // Graph-only id swap: only column 4 (object id) of the nodes naming the
+    // pair changes, and the two ids trade places; images, oracle geometry and
+    // the initial state stay.
+    let (a, b) = eval::intervention::swap_pair(&ep).unwrap();
+    let (sw, ego1, applied) = input(Intervention::IdSwap);
+    assert!(applied.changed);
+    let (f0, f1) = (feats(&base), feats(&sw));
+    for node in 0..n {
+        for col in 0..7 {
+            let (x, y) = (f0[node * 7 + col], f1[node * 7 + col]);
+            if col == 4 && (x == a as f32 || x == b as f32) {
+                let want = if x == a as f32 { b } else { a };
+                assert_eq!(y, want as f32, "node {node}");
+            } else {
+                assert_eq!(x, y, "node {node} column {col}");
+            }
+        }
+    }
+    assert_eq!(f32s(&base.images), f32s(&sw.images));
+    assert_eq!(f32s(&base.oracle), f32s(&sw.oracle));
+    assert_eq!(f32s(&ego0), f32s(&ego1));
+
+    // Id-only permutation: a derangement of the scene's ids applied to the
+    // graph; images unchanged.
+    let (perm, _, applied) = input(Intervention::IdPerm);
+    let pi = applied.relabel.clone();
+    assert!(pi.iter().all(|(k, v)| k != v), "{pi:?}");
+    let ids: BTreeSet<u32> = ep.record.objects.iter().map(|o| o.id).collect();
+    assert_eq!(pi.keys().copied().collect::<BTreeSet<_>>(), ids);
+    assert_eq!(pi.values().copied().collect::<BTreeSet<_>>(), ids);
+    let fp = feats(&perm);
+    for node in 0..n {
+        let x = f0[node * 7 + 4];
+        let want = if x >= 0.0 { pi[&(x as u32)] as f32 } else { x };
+        assert_eq!(fp[node * 7 + 4], want);
+    }
+    assert_eq!(f32s(&base.images), f32s(&perm.images));
+    // The same seed gives the same permutation; another seed may differ but
+    // is again a derangement.
+    assert_eq!(input(Intervention::IdPerm).2.relabel, pi);
+
+    // View interventions: the named view is zeroed, the other kept, the graph untouched.
+    let views = base.images.size()[1];
+    let view = |t: &Tensor, v: i64| f32s(&t.narrow(1, v, 1));
+    for (iv, kept) in [
+        (Intervention::FirstViewOnly, vec![true, false]),
+        (Intervention::SecondViewOnly, vec![false, true]),
+        (Intervention::ZeroImages, vec![false, false]),
+    ] {
+        let (x, _, _) = input(iv);
+        assert_eq!(feats(&x), f0);
+        for v in 0..views {
+            if kept[v as usize] {
+                assert_eq!(view(&x.images, v), view(&base.images, v));
+            } else {
+                assert!(view(&x.images, v).iter().all(|&p| p == 0.0));
+                assert!(view(&base.images, v).iter().any(|&p| p != 0.0));
+            }
+        }
+    }
+
+    // Redundant branches: more nodes, same images, and the demonstration's
+    // robustness under the branched formula equals the stored formula's.
+    let (br, _, _) = input(Intervention::Branches(2));
+    let real = |i: &vtla_learn::model::ConditionInput| f32s(&i.node_mask).iter().filter(|&&m| m > 0.0).count();
+    let extra = real(&br) - real(&base);
+    assert!(extra >= 2, "{extra} nodes added");
+    assert_eq!(f32s(&base.images), f32s(&br.images));
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(vtla_learn::mix(1007, ep.index()));
+    let branched = vtla::stl::add_redundant_branches(&ep.record.formula_json, 2, &mut rng).unwrap();
+    let scorer = PandaScorer::new().unwrap();
+    let q = ep.demos[0].q().unwrap();
+    let r0 = scorer.robustness(&ep.record.formula_json, &ep.record.aps, &q);
+    let r1 = scorer.robustness(&branched, &ep.record.aps, &q);
+    assert_eq!(r0, r1);
+    assert!(r0 > 0.0);
+
+    // Colour permutations re-render and refuse to run without a renderer.
+    assert!(eval::model_input(&g, &ep, Intervention::ColourPerm, 1007, None).is_err());
+}
+
+fn workspace_bin(name: &str) -> Command {
+    Command::new(match name {
+        "vtla-eval" => env!("CARGO_BIN_EXE_vtla-eval"),
+        _ => env!("CARGO_BIN_EXE_vtla-train"),
+    })
+}
+
+fn vtla_eval(args: &[&str]) -> std::process::Output {
+    workspace_bin("vtla-eval").args(args).output().unwrap()
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
+    let run = run_path();
+    let run_s = run.to_str().unwrap();
+    let data = fixture::panda().to_str().unwrap().to_owned();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("eval");
+    let out_s = out.to_str().unwrap();
+    let base = [
+        "success", "--run", run_s, "--data", &data, "--tasks", "all", "--set-size", "1",
+        "--set-offset", "1", "--k", "1,2,4", "--seeds", "1007,2027", "--steps", "3",
+        "--device", "cpu", "--threads", "2",
+    ];
+    let with_out = |extra: &[&str], o: &str| -> Vec<String> {
+        base.iter().chain(extra).chain(["--out", o].iter()).map(|s| s.to_string()).collect()
+    };
+    let args = with_out(&[], out_s);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    ok(&vtla_eval(&args));
+    let lines = std::fs::read_to_string(out.join("tasks.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 4, "2 tasks x 2 seeds");
+    for f in ["eval.json", "summary.json", "report.md", "success.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // Each stored best trajectory scores, with the core scorer, exactly the
+    // stored best robustness; prefixes are consistent with the first success.
+    let ds = Dataset::open(fixture::panda()).unwrap();
+    let scorer = PandaScorer::new().unwrap();
+    for l in lines.lines() {
+        let r: TaskResult = serde_json::from_str(l).unwrap();
+        let ep = ds.record(r.key.record).unwrap();
+        let q0 = ep.demos[0].q().unwrap()[0];
+        let mut q = vec![q0];
+        q.extend(r.best_trajectory.iter().map(|row| {
+            let mut s = [0.0; 7];
+            for (a, b) in s.iter_mut().zip(row) {
+                *a = *b as f64;
+            }
+            s
+        }));
+        let rho = scorer.robustness(&ep.record.formula_json, &ep.record.aps, &q);
+        let stored = r.best_robustness.unwrap_or(f64::NEG_INFINITY);
+        assert!((rho - stored).abs() <= 1e-6 * rho.abs().max(1.0), "{rho} vs {stored}");
+        assert_eq!(r.success, eval::prefix_success(r.first_success, &r.ks));
+        assert_eq!(r.first_success.is_some(), stored > 0.0);
+    }
+    // Rerunning resumes: nothing is recomputed, the file is unchanged.
+    ok(&vtla_eval(&args));
+    assert_eq!(std::fs::read_to_string(out.join("tasks.jsonl")).unwrap(), lines);
+    // A torn last line is dropped and redone, giving the same result
+    // (sampling is deterministic; only the wall times differ).
+    let untimed = |text: &str| -> Vec<TaskResult> {
+        let mut v: Vec<TaskResult> = text
+            .lines()
+            .map(|l| {
+                let mut r: TaskResult = serde_json::from_str(l).unwrap();
+                (r.sampling_s, r.scoring_s, r.strict_s) = (0.0, 0.0, 0.0);
+                r
+            })
+            .collect();
+        v.sort_by(|a, b| (&a.key, a.seed).cmp(&(&b.key, b.seed)));
+        v
+    };
+    let cut = &lines[..lines.len() - 20];
+    std::fs::write(out.join("tasks.jsonl"), cut).unwrap();
+    ok(&vtla_eval(&args));
+    let redone = std::fs::read_to_string(out.join("tasks.jsonl")).unwrap();
+    assert_eq!(redone.lines().count(), 4);
+    assert_eq!(untimed(&redone), untimed(&lines));
+    // Another evaluation in the same OUT is refused, naming the difference.
+    let other: Vec<String> = args.iter().map(|s| if *s == "1,2,4" { "1,2".to_string() } else { s.to_string() }).collect();
+    let other: Vec<&str> = other.iter().map(String::as_str).collect();
+    let refused = vtla_eval(&other);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("ks"), "{}", String::from_utf8_lossy(&refused.stderr));
+
+    // compare: an evaluation against itself is a zero effect; against
+    // another task set it aborts.
+    let c = vtla_eval(&["compare", out_s, out_s]);
+    ok(&c);
+    assert!(String::from_utf8_lossy(&c.stdout).contains("| +0.00 |"));
+    let zero = tmp.path().join("zero");
+    let zargs = with_out(&["--intervention", "zero-images"], zero.to_str().unwrap());
+    let zargs: Vec<&str> = zargs.iter().map(String::as_str).collect();
+    ok(&vtla_eval(&zargs));
+    let cz = vtla_eval(&["compare", out_s, zero.to_str().unwrap(), "--out", tmp.path().join("c.json").to_str().unwrap()]);
+    ok(&cz);
+    let cj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("c.json")).unwrap()).unwrap();
+    assert_eq!(cj["tasks"], 2);
+    let hold = tmp.path().join("hold");
+    let hargs: Vec<String> = with_out(&[], hold.to_str().unwrap())
+        .into_iter()
+        .map(|s| if s == "all" { "holdout".into() } else { s })
+        .collect();
+    let hargs: Vec<&str> = hargs.iter().map(String::as_str).collect();
+    ok(&vtla_eval(&hargs));
+    let mismatch = vtla_eval(&["compare", out_s, hold.to_str().unwrap()]);
+    assert_eq!(mismatch.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&mismatch.stderr).contains("task keys differ"));
+
+    // report over the evaluations, and the grounding audit.
+    let rep = tmp.path().join("report");
+    ok(&vtla_eval(&["report", "--out", rep.to_str().unwrap(), out_s, zero.to_str().unwrap()]));
+    assert!(rep.join("success.png").exists() && rep.join("families.png").exists());
+    let gr = tmp.path().join("ground");
+    ok(&vtla_eval(&[
+        "grounding", "--run", run_s, "--baseline", run_s, "--data", &data, "--tasks", "all",
+        "--set-size", "1", "--set-offset", "1", "--device", "cpu", "--out", gr.to_str().unwrap(),
+    ]));
+    let gj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(gr.join("grounding.json")).unwrap()).unwrap();
+    assert_eq!(gj["tasks"], 2);
+    let metrics = gj["metrics"].as_array().unwrap();
+    let top5 = metrics.iter().find(|m| m["metric"] == "layer1.top5_hit").expect("top-5 metric");
+    let v = top5["value"]["mean"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&v));
+    // A run paired with itself differs by exactly zero in every metric.
+    for m in gj["paired_vs_baseline"].as_array().unwrap() {
+        assert_eq!(m["value"]["mean"].as_f64().unwrap(), 0.0, "{}", m["metric"]);
+    }
+    for f in ["attention-matrix.png", "attention-heatmap.png", "report.md", "grounding.jsonl"] {
+        assert!(gr.join(f).exists(), "{f}");
+    }
+}
