@@ -20,8 +20,10 @@
 //! - [`episode`]: MCAP episode files and datasets written by `datagen`
 //!   ([`episode::Dataset`], [`episode::EpisodeReader`], [`episode::Episode`]).
 //!
-//! - [`eval`]: signals files and robustness output of `vtla-eval`
-//!   ([`eval::SignalsFile`]).
+//! - [`eval`]: the success checks shared by the generator and evaluation
+//!   ([`eval::PandaScorer`]: exact robustness and the motion verdict of a
+//!   Panda trajectory; [`eval::antmaze_robustness`]), and the signals files
+//!   and robustness output of `vtla-eval` ([`eval::SignalsFile`]).
 //!
 //! - [`scene`]: identified scene objects ([`scene::SceneObject`]) shared by
 //!   samplers, task graphs and renderers.

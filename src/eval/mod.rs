@@ -1,16 +1,28 @@
-//! Evaluation: scoring trajectories against STL tasks.
+//! Evaluation: the scorers that decide whether a trajectory succeeds, shared
+//! by the generator's verification (`vtla-datagen`) and by evaluation.
 //!
+//! - [`PandaScorer`]: exact robustness of a Panda joint trajectory from FK
+//!   and the task's predicate table (what an episode stores), and the
+//!   separate motion verdict ([`PandaScorer::check_motion`]: joint limits,
+//!   `|u| <= 1`, swept collisions with [`VERIFY_CLEARANCE`]) that returns the
+//!   clearance or a [`MotionViolation`]; [`PandaScorer::score`] runs both on
+//!   an episode record.
+//! - [`antmaze_robustness`]: exact robustness of an AntMaze torso xy path
+//!   (region discs, [`antmaze_signals`]). Executing candidate actions in the
+//!   simulated ant lives with the ant, in `vtla_datagen::antmaze::execute`.
 //! - [`SignalsFile`]: the JSON file of predicate signals read by
 //!   `vtla-eval robustness` (`{"traces": [{"<predicate>": [h(0), ...]}, ...]}`),
 //!   and [`robustness_json`] that writes results with infinities as strings.
 //!
-//! - [`PandaScorer`]: exact robustness of a Panda joint trajectory from FK
-//!   and the task's predicate table (what an episode stores).
-//!
 //! Success@K, bootstrap intervals and interventions arrive with the evaluation tool.
 
+mod antmaze;
 mod panda;
 mod signals;
 
-pub use panda::{ANTMAZE_REGION_RADIUS, PandaScorer, antmaze_robustness};
+pub use antmaze::{ANTMAZE_REGION_RADIUS, antmaze_robustness, antmaze_signals};
+pub use panda::{
+    MotionViolation, PANDA_DT, PANDA_MAX_CONTROL, PANDA_STEPS, PandaScore, PandaScorer,
+    VERIFY_CLEARANCE, VERIFY_SWEEP, panda_obstacles,
+};
 pub use signals::{SignalsError, SignalsFile, robustness_json};

@@ -13,16 +13,15 @@
 //! visit); with `x - e < 3` the leaf becomes a plain reach. Sequential goals
 //! nest: goal `k` is calibrated on the delay `e_k - e_{k-1}`. Unvisited leaves
 //! (non-witness children of an `|`) get a random interval. Every calibrated
-//! formula is then checked with the exact robustness of [`vtla::stl::Monitor`];
-//! the generator drops rollouts that fail.
-
-use std::collections::BTreeMap;
+//! formula is then checked with the core scorer
+//! [`vtla::eval::antmaze_robustness`] (the one evaluation uses) on the
+//! predicate table [`antmaze_aps`]; the generator drops rollouts that fail.
 
 use rand::Rng;
 use vtla::scene::SceneObject;
-use vtla::stl::{Formula, Monitor, predicate};
+use vtla::stl::{ApInfo, ApTable, ApType, Formula, predicate};
 
-use super::tasks::{Node, REGION_RADIUS, Structure, TaskPlan};
+use super::tasks::{Node, Structure, TaskPlan};
 
 /// Last step index of the scored trace (512 samples).
 pub const LAST_STEP: u32 = 511;
@@ -76,28 +75,23 @@ pub fn predicate_name(o: &SceneObject) -> String {
     o.label()
 }
 
-/// Predicate columns (`O<id>` -> `1 - ||xy - c||^2` per step) for a trace.
-pub fn columns(objects: &[SceneObject], xy: &[[f64; 2]]) -> BTreeMap<String, Vec<f64>> {
+/// The predicate table of AntMaze regions: `O<id>` ([`predicate_name`]) ->
+/// a reach of that object, whatever its role (the formula's `U` and `!` make
+/// keys and doors out of reaches). The episode writer stores this table;
+/// [`vtla::eval::antmaze_robustness`] scores a path against it.
+pub fn antmaze_aps(objects: &[SceneObject]) -> ApTable {
     objects
         .iter()
         .map(|o| {
-            let c = [o.centre[0], o.centre[1]];
             (
                 predicate_name(o),
-                xy.iter()
-                    .map(|&p| predicate::disc(p, c, REGION_RADIUS))
-                    .collect(),
+                ApInfo {
+                    ap_type: ApType::Reach,
+                    object: Some(o.clone()),
+                },
             )
         })
         .collect()
-}
-
-/// Exact robustness at t = 0 of `formula` on trace `xy`, or `None` if the
-/// formula reads a predicate that is not an object.
-pub fn robustness(formula: &Formula, objects: &[SceneObject], xy: &[[f64; 2]]) -> Option<f64> {
-    let m = Monitor::<f64>::new(formula);
-    let tr = m.trace_from_columns(&columns(objects, xy)).ok()?;
-    Some(m.robustness(&tr))
 }
 
 fn window(e: usize, rng: &mut impl Rng) -> (u32, u32) {
@@ -226,7 +220,13 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use vtla::scene::{ObjectRole, Shape};
 
+    use super::super::tasks::REGION_RADIUS;
     use super::*;
+
+    /// The core scorer on the regions `objects`.
+    fn robustness(f: &Formula, objects: &[SceneObject], xy: &[[f64; 2]]) -> f64 {
+        vtla::eval::antmaze_robustness(f, &antmaze_aps(objects), xy)
+    }
 
     fn disc(id: u32, x: f64, y: f64) -> SceneObject {
         SceneObject {
@@ -287,7 +287,7 @@ mod tests {
                 "{f}"
             );
             assert!(interval.b() - interval.a() <= 2 * SLACK);
-            assert!(robustness(&f, &p.objects, &xy).unwrap() > 0.0);
+            assert!(robustness(&f, &p.objects, &xy) > 0.0);
         }
     }
 
@@ -304,7 +304,7 @@ mod tests {
         let xy = line(0.0);
         let f = calibrate(&p, &xy, &mut rng).unwrap();
         assert!(f.to_string().contains("G[0,"), "{f}");
-        assert!(robustness(&f, &p.objects, &xy).unwrap() > 0.0);
+        assert!(robustness(&f, &p.objects, &xy) > 0.0);
         // a pass-through of 99 steps can hold any td <= 40 too; one of 2 steps cannot
         let short: Vec<[f64; 2]> = (0..512).map(|t| [-5.0 + 0.99 * t as f64, 0.0]).collect();
         let f = calibrate(&p, &short, &mut rng).unwrap();
@@ -338,7 +338,7 @@ mod tests {
             };
             assert!(outer.a() <= 201 && 201 <= outer.b());
             assert!(inner.a() <= 200 && 200 <= inner.b(), "{f}");
-            assert!(robustness(&f, &p.objects, &xy).unwrap() > 0.0, "{f}");
+            assert!(robustness(&f, &p.objects, &xy) > 0.0, "{f}");
             // the reversed order is not satisfied
             let rev = plan(
                 p.objects.clone(),

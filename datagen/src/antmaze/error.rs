@@ -20,6 +20,19 @@ pub enum AntMazeError {
         /// Column index.
         col: usize,
     },
+    /// A start state that is not the standing ant at its xy (every rollout
+    /// starts standing; see `antmaze::execute`).
+    #[error(
+        "start state number {index} is {value}, the standing ant at its xy has {standing}: only standing starts can be simulated"
+    )]
+    UnsupportedStart {
+        /// Index into the 29-number observation.
+        index: usize,
+        /// The start state's value.
+        value: f64,
+        /// The standing ant's value.
+        standing: f64,
+    },
     /// Serialising a record failed.
     #[error("serialising an AntMaze record")]
     Json(#[from] serde_json::Error),

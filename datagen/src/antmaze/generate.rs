@@ -18,7 +18,9 @@ use serde::{Deserialize, Serialize};
 use crate::seed::record_rng;
 use crate::summary::{RecordTally, Summary};
 
-use super::calibrate::{LAST_STEP, calibrate, robustness};
+use vtla::eval::antmaze_robustness;
+
+use super::calibrate::{LAST_STEP, antmaze_aps, calibrate};
 use super::follower::{Follower, FollowerParams};
 use super::gait::GaitParams;
 use super::maze::Maze;
@@ -140,8 +142,8 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
     let Some(formula) = calibrate(&plan, &xy[..=LAST_STEP as usize], &mut rng) else {
         return fail(Failure::Uncalibrated);
     };
-    let rho = robustness(&formula, &plan.objects, &xy[..=LAST_STEP as usize])
-        .unwrap_or(f64::NEG_INFINITY);
+    let aps = antmaze_aps(&plan.objects);
+    let rho = antmaze_robustness(&formula, &aps, &xy[..=LAST_STEP as usize]);
     if rho <= 0.0 {
         tracing::debug!(index, rho, %formula, "calibrated formula not satisfied");
         return fail(Failure::Unverified);
@@ -155,8 +157,7 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
         if r.final_distance(goal) >= GOAL_TOLERANCE {
             continue;
         }
-        let rho = robustness(&formula, &plan.objects, &r.xy()[..=LAST_STEP as usize])
-            .unwrap_or(f64::NEG_INFINITY);
+        let rho = antmaze_robustness(&formula, &aps, &r.xy()[..=LAST_STEP as usize]);
         if rho > 0.0 {
             demos.push(demo_of(&plan, &r, &route, rho));
         }

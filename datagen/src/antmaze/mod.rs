@@ -8,9 +8,14 @@
 //!   -> Gait (gait.rs: CPG -> joint targets -> PD -> 8 actions in [-1, 1])
 //!   -> Ant (ant.rs: rapier3d multibody, 0.01 s contacts, 0.05 s control, 29-number obs)
 //!   => Rollout (rollout.rs: 513 observations, 512 actions)
-//!   -> calibrate (calibrate.rs: F intervals from entry/exit times; exact robustness > 0)
+//!   -> calibrate (calibrate.rs: F intervals from entry/exit times; exact robustness > 0
+//!      by the core scorer vtla::eval::antmaze_robustness)
 //!   -> AntRecord (record.rs: JSON lines) ; generate.rs runs records with rayon + Summary
 //! ```
+//!
+//! For evaluation, [`execute_actions`] replays a candidate's actions and
+//! [`follow_path`] tracks a candidate's xy path with the same follower and
+//! gait, both in the same ant from an episode's start state (execute.rs).
 //!
 //! [`Maze`] holds the map and the frame (4 m cells, `x = 4(col+0.5) - 24`,
 //! `y = 18 - 4(row+0.5)` for the large maze). Every random choice of record `i`
@@ -30,6 +35,7 @@ pub mod ant;
 pub mod astar;
 pub mod calibrate;
 pub mod error;
+pub mod execute;
 pub mod follower;
 pub mod gait;
 pub mod generate;
@@ -41,6 +47,7 @@ pub mod tasks;
 pub use ant::{ACT_DIM, Ant, OBS_DIM};
 pub use astar::{SearchMode, plan};
 pub use error::{AntMazeError, Result};
+pub use execute::{Execution, execute_actions, follow_path, upright};
 pub use follower::{Follower, FollowerParams};
 pub use gait::{Gait, GaitParams};
 pub use generate::{GenerateConfig, Outcome, generate, generate_record, summarize};

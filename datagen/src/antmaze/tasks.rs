@@ -30,7 +30,7 @@ use super::astar::{SearchMode, plan};
 use super::maze::{Cell, Maze};
 
 /// Radius of every AntMaze region (m).
-pub const REGION_RADIUS: f64 = 1.0;
+pub const REGION_RADIUS: f64 = vtla::eval::ANTMAZE_REGION_RADIUS;
 
 /// Longest route (cell moves) a plan may have.
 pub const MAX_ROUTE_MOVES: usize = 5;

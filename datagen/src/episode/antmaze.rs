@@ -14,16 +14,17 @@ use vtla::episode::format::{
     DemoMsg, Domain, FORMAT_VERSION, NdArray, RecordMsg, TOPIC_DEMO, TOPIC_RECORD, TOPIC_ROBOT,
     TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME, image_topic, split_of,
 };
+use vtla::eval::antmaze_signals;
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::Pose;
-use vtla::stl::{ApInfo, ApTable, ApType, Formula, TaskGraph};
+use vtla::stl::{ApTable, Formula, TaskGraph};
 
 use super::error::{EpisodeWriteError, Result};
 use super::fox;
 use super::panda::{GRIDS, STEP_NS, StageTimes, graph_msg, serde_name};
 use super::writer::EpisodeWriter;
 use crate::antmaze::ant::LEG_SIGNS;
-use crate::antmaze::calibrate::{LAST_STEP, columns};
+use crate::antmaze::calibrate::{LAST_STEP, antmaze_aps};
 use crate::antmaze::{AntRecord, Maze};
 use crate::render::{MazeGrid, MazeLayout, MazeRaster, encode_png};
 
@@ -174,19 +175,7 @@ impl AntEpisodes {
                     topic: TOPIC_RECORD.into(),
                     reason: e.to_string(),
                 })?;
-        let aps: ApTable = rec
-            .objects
-            .iter()
-            .map(|o| {
-                (
-                    o.label(),
-                    ApInfo {
-                        ap_type: ApType::Reach,
-                        object: Some(o.clone()),
-                    },
-                )
-            })
-            .collect();
+        let aps: ApTable = antmaze_aps(&rec.objects);
         let graph = TaskGraph::new(&formula, &aps)?;
         let frame = *self.raster.frame();
         let (width, height) = frame.image_size();
@@ -355,7 +344,13 @@ impl AntEpisodes {
         }
         if let Some(d) = rec.demos.first() {
             let xy = &d.xy[..d.xy.len().min(LAST_STEP as usize + 1)];
-            fox::write_robustness(w, t0, rec.index, &formula, &columns(&rec.objects, xy))?;
+            fox::write_robustness(
+                w,
+                t0,
+                rec.index,
+                &formula,
+                &antmaze_signals(&antmaze_aps(&rec.objects), xy),
+            )?;
         }
         w.add_record(rec.index);
         times.write = t_write.elapsed();

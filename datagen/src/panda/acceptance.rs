@@ -1,24 +1,12 @@
 //! What a verified demonstration must also satisfy to be kept: clearance
-//! from everything ([`VERIFY_SWEEP`], used by `PandaSolver::verify`) and
-//! distinctness from the record's other demonstrations
+//! from everything ([`VERIFY_SWEEP`], the motion verdict of the core scorer
+//! [`vtla::eval::PandaScorer::check_motion`] that `PandaSolver::verify`
+//! calls) and distinctness from the record's other demonstrations
 //! ([`Demonstration::differs_from`], used by `PandaSolver::solve`).
 
-use vtla::robot::SweepOptions;
+pub use vtla::eval::{VERIFY_CLEARANCE, VERIFY_SWEEP};
 
 use super::solver::Demonstration;
-
-/// Clearance (m) that verification demands between the arm's collision
-/// geometry (the convex hulls of franka_ros' collision meshes) and every
-/// obstacle, the table and the arm itself, along the whole swept trajectory.
-pub const VERIFY_CLEARANCE: f64 = 1e-3;
-
-/// The swept check of verification: a state at or within
-/// [`VERIFY_CLEARANCE`] (plus the 1 mm resolution) of anything is a collision.
-pub const VERIFY_SWEEP: SweepOptions = SweepOptions {
-    clearance: VERIFY_CLEARANCE,
-    tolerance: 1e-3,
-    self_collision: true,
-};
 
 /// Kept demonstrations of a record differ by at least this much (rad): the
 /// largest joint difference between them over the 65 states.

@@ -100,7 +100,7 @@ impl PandaSolver {
         if o.role == ObjectRole::Obstacle {
             return GoalAccess::Clear;
         }
-        let obstacles = Self::obstacles(objects);
+        let obstacles = vtla::eval::panda_obstacles(objects);
         let seeds = self.ik_seeds(&mut ChaCha8Rng::seed_from_u64(search_key(o)));
         let postures = self.target_postures(o, objects, 0.0, &seeds);
         if postures.is_empty() {

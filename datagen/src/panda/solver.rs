@@ -13,10 +13,12 @@
 //!   window, one branch of every OR, the stay of G) and interpolates joint-space
 //!   moves between gripper-down IK solutions, so the optimiser only repairs.
 //!
-//! Every `check_every` iterations the candidates are *verified*: exact
-//! robustness of the task formula > 0, joint position and velocity limits, and
-//! the swept collision check (obstacles, table, self) between all states, with
-//! [`VERIFY_CLEARANCE`](super::VERIFY_CLEARANCE) to spare. A verified candidate
+//! Every `check_every` iterations the candidates are *verified* by the core
+//! scorer [`vtla::eval::PandaScorer`], the one evaluation uses: exact
+//! robustness of the task formula > 0, then the motion verdict (joint
+//! position and velocity limits, `|u| <= 1`, and the swept collision check
+//! of obstacles, table and self between all states, with
+//! [`VERIFY_CLEARANCE`](super::VERIFY_CLEARANCE) to spare). A verified candidate
 //! is frozen and kept when it differs from every kept one
 //! ([`Demonstration::differs_from`]); the solve stops once `keep` are kept, or
 //! after `restarts` fresh rounds.
@@ -76,20 +78,21 @@ use std::collections::BTreeMap;
 use nalgebra::{Point3, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use vtla::eval::{MotionViolation, PANDA_DT, PANDA_STEPS, PandaScorer, panda_obstacles};
 use vtla::robot::{
-    Chain, CollisionModel, CollisionOptions, IkOptions, IkSolver, IkTarget, Obstacle,
-    OrientationGoal, PANDA_Q0, PANDA_TABLE_Z, Pose, Robot, RobotError, SweepChecker, panda_base,
+    Chain, CollisionModel, IkOptions, IkSolver, IkTarget, Obstacle, OrientationGoal, PANDA_Q0,
+    PANDA_TABLE_Z, Pose, RobotError, panda_base,
 };
 use vtla::scene::{ObjectRole, SceneObject};
 use vtla::stl::predicate::{PandaGoal, panda_obstacle};
-use vtla::stl::{Formula, Monitor, SmoothMonitor, SmoothWorkspace, Trace};
+use vtla::stl::{Formula, SmoothMonitor, SmoothWorkspace, Trace};
 
-use super::tasks::{PandaTask, goal_predicate, obstacle_predicate};
+use super::tasks::{PandaTask, goal_predicate, obstacle_predicate, panda_aps};
 
-/// Number of controls per trajectory.
-pub const STEPS: usize = 64;
-/// Seconds per control step.
-pub const DT: f64 = 0.05;
+/// Number of controls per trajectory ([`PANDA_STEPS`]).
+pub const STEPS: usize = PANDA_STEPS;
+/// Seconds per control step ([`PANDA_DT`]).
+pub const DT: f64 = PANDA_DT;
 pub(super) const DOF: usize = 7;
 
 /// Options of [`PandaSolver::solve`].
@@ -209,14 +212,13 @@ pub struct SolveReport {
 }
 
 /// Why a trajectory failed verification.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug)]
 pub enum Rejection {
     /// Exact robustness is not positive.
     Robustness(f64),
-    /// Joint position or velocity limit.
-    Limits(String),
-    /// Contact found by the swept check.
-    Collision(String),
+    /// The motion verdict of [`PandaScorer::check_motion`]: a joint
+    /// position, velocity or control limit, or a contact of the swept check.
+    Motion(MotionViolation),
 }
 
 impl Rejection {
@@ -224,8 +226,7 @@ impl Rejection {
     pub fn kind(&self) -> &'static str {
         match self {
             Rejection::Robustness(_) => "robustness",
-            Rejection::Limits(_) => "limits",
-            Rejection::Collision(_) => "collision",
+            Rejection::Motion(m) => m.kind(),
         }
     }
 }
@@ -240,6 +241,8 @@ enum Signal {
 
 /// A Panda expert-trajectory solver: kinematics and collision geometry built once.
 pub struct PandaSolver {
+    /// The judge of candidates (shared with evaluation).
+    scorer: PandaScorer,
     pub(super) chain: Chain,
     pub(super) collision: CollisionModel,
     pub(super) base: Pose,
@@ -347,11 +350,12 @@ fn no_progress(best: &[f64], window: usize, gain: f64) -> bool {
 impl PandaSolver {
     /// The solver for the embedded Panda URDF.
     pub fn new() -> Result<PandaSolver, RobotError> {
-        let robot = Robot::panda()?;
-        let chain = robot.panda_arm_chain()?;
-        let collision = CollisionModel::new(&robot, &chain, &CollisionOptions::panda())?;
+        let scorer = PandaScorer::new()?;
+        let chain = scorer.chain().clone();
+        let collision = scorer.collision().clone();
         let link = |i: u32| chain.link_index(&format!("panda_link{i}"));
         Ok(PandaSolver {
+            scorer,
             link7: link(7)?,
             link8: link(8)?,
             high_links: (4..=6).map(link).collect::<Result<_, _>>()?,
@@ -361,17 +365,6 @@ impl PandaSolver {
             collision,
             q0: PANDA_Q0,
         })
-    }
-
-    /// The obstacles a trajectory must not touch: the spheres and the table.
-    pub(super) fn obstacles(scene_objects: &[SceneObject]) -> Vec<Obstacle> {
-        let mut obs: Vec<Obstacle> = scene_objects
-            .iter()
-            .filter(|o| o.role == ObjectRole::Obstacle)
-            .map(|o| Obstacle::sphere(Point3::from(o.centre), o.size))
-            .collect();
-        obs.push(Obstacle::panda_table());
-        obs
     }
 
     /// States of a control sequence.
@@ -384,47 +377,12 @@ impl PandaSolver {
         q
     }
 
-    /// Exact robustness of `task` on the states `q`, from the flange and link7
-    /// positions (goal = min(reach, gripper down)).
+    /// Exact robustness of `task` on the states `q`: the core scorer
+    /// ([`PandaScorer::robustness`]) on the task's predicate table
+    /// ([`panda_aps`]).
     pub fn exact_robustness(&self, task: &PandaTask, q: &[[f64; DOF]]) -> f64 {
-        let monitor = Monitor::<f64>::new(&task.formula);
-        let objects: BTreeMap<String, &SceneObject> = task
-            .scene
-            .objects
-            .iter()
-            .map(|o| {
-                let name = match o.role {
-                    ObjectRole::Obstacle => obstacle_predicate(o.id),
-                    _ => goal_predicate(o.id),
-                };
-                (name, o)
-            })
-            .collect();
-        let mut frames = vec![Pose::identity(); self.chain.num_links()];
-        let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-        for qt in q {
-            if self.chain.fk_into(qt, &mut frames).is_err() {
-                return f64::NEG_INFINITY;
-            }
-            let flange = (self.base * frames[self.link8]).translation.vector;
-            let link7 = (self.base * frames[self.link7]).translation.vector;
-            for (name, o) in &objects {
-                let c = Vector3::from(o.centre);
-                let h = match o.role {
-                    ObjectRole::Obstacle => panda_obstacle(&flange, &c, o.size).0,
-                    _ => PandaGoal {
-                        centre: c,
-                        half_size: o.size,
-                    }
-                    .value(&flange, &link7),
-                };
-                cols.entry(name.clone()).or_default().push(h);
-            }
-        }
-        match monitor.trace_from_columns(&cols) {
-            Ok(trace) => monitor.robustness(&trace),
-            Err(_) => f64::NEG_INFINITY,
-        }
+        self.scorer
+            .robustness(&task.formula, &panda_aps(&task.scene.objects), q)
     }
 
     /// Full verification of a control sequence; `Ok` carries the demonstration.
@@ -433,48 +391,27 @@ impl PandaSolver {
     }
 
     /// [`Self::verify`] with the exact robustness (NaN counted as `-inf`),
-    /// which a trajectory rejected for its limits or a contact has too.
+    /// which a trajectory rejected for its limits or a contact has too. The
+    /// motion verdict ([`PandaScorer::check_motion`]) runs only once the
+    /// robustness is positive.
     fn judge(&self, task: &PandaTask, u: &[[f64; DOF]]) -> (f64, Result<Demonstration, Rejection>) {
         let q = self.rollout(u);
         let rho = self.exact_robustness(task, &q);
         let tracked = if rho.is_nan() { f64::NEG_INFINITY } else { rho };
-        (tracked, self.verify_states(task, q, rho, u))
-    }
-
-    /// The checks of [`Self::verify`] after the robustness `rho` of states `q`.
-    fn verify_states(
-        &self,
-        task: &PandaTask,
-        q: Vec<[f64; DOF]>,
-        rho: f64,
-        u: &[[f64; DOF]],
-    ) -> Result<Demonstration, Rejection> {
-        if rho.is_nan() || rho <= 0.0 {
-            return Err(Rejection::Robustness(rho));
-        }
-        self.chain
-            .check_trajectory(&q, DT)
-            .map_err(|e| Rejection::Limits(e.to_string()))?;
-        if u.iter().flatten().any(|v| v.abs() > 1.0) {
-            return Err(Rejection::Limits("a control exceeds 1 rad/s".into()));
-        }
-        let obstacles = Self::obstacles(&task.scene.objects);
-        let sweep = SweepChecker::new(&self.chain, &self.collision, super::VERIFY_SWEEP);
-        let report = sweep
-            .check(&q, &obstacles)
-            .map_err(|e| Rejection::Collision(e.to_string()))?;
-        if let Some(hit) = report.first_hit {
-            return Err(Rejection::Collision(format!(
-                "{:?} at step {}",
-                hit.kind, hit.step
-            )));
-        }
-        Ok(Demonstration {
-            q,
-            u: u.to_vec(),
-            robustness: rho,
-            clearance: report.min_distance,
-        })
+        let verdict = if rho.is_nan() || rho <= 0.0 {
+            Err(Rejection::Robustness(rho))
+        } else {
+            match self.scorer.check_motion(&q, u, &task.scene.objects) {
+                Ok(clearance) => Ok(Demonstration {
+                    q,
+                    u: u.to_vec(),
+                    robustness: rho,
+                    clearance,
+                }),
+                Err(m) => Err(Rejection::Motion(m)),
+            }
+        };
+        (tracked, verdict)
     }
 
     /// Exact robustness of each top-level conjunct of the task formula on the
@@ -762,7 +699,7 @@ impl PandaSolver {
         // A target whose every IK posture touches something gets the
         // postures of a wider search that clear it, right after the one
         // found from `q0`.
-        let obstacles = Self::obstacles(objects);
+        let obstacles = panda_obstacles(objects);
         for (o, postures) in objects.iter().zip(at.iter_mut()) {
             if o.role == ObjectRole::Obstacle || self.any_clear(postures, &obstacles) {
                 continue;
@@ -1216,7 +1153,9 @@ impl PandaSolver {
                     for c in cands.iter_mut().filter(|c| !c.frozen && !c.retired) {
                         let (rho, verdict) = self.judge(task, &controls(&c.raw));
                         best = best.max(rho);
-                        if let Err(Rejection::Collision(_)) = verdict
+                        if let Err(Rejection::Motion(
+                            MotionViolation::Collision(_) | MotionViolation::Sweep(_),
+                        )) = verdict
                             && c.w_collision < cfg.w_collision * COLLISION_BOOST_CAP
                         {
                             c.w_collision *= 2.0;

@@ -27,6 +27,17 @@ pub(crate) fn fast_panda(records: u64) -> DatasetConfig {
     cfg
 }
 
+/// Two AntMaze records of seed 9 with 64-pixel rasters.
+pub(crate) fn fast_antmaze() -> DatasetConfig {
+    DatasetConfig {
+        domain: vtla::episode::Domain::Antmaze,
+        records: 2,
+        seed: 9,
+        resolution: 64,
+        ..DatasetConfig::default()
+    }
+}
+
 pub(crate) fn make(dir: &Path, cfg: &DatasetConfig, jobs: usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -143,14 +154,7 @@ fn panda_episodes_read_back_equal_regenerated_records() {
 #[test]
 fn antmaze_episodes_keep_observations_and_actions() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = DatasetConfig {
-        domain: vtla::episode::Domain::Antmaze,
-        records: 2,
-        seed: 9,
-        resolution: 64,
-        ..DatasetConfig::default()
-    };
-    make(tmp.path(), &cfg, 2);
+    make(tmp.path(), &fast_antmaze(), 2);
     let ds = Dataset::open(tmp.path()).unwrap();
     assert!(!ds.is_empty());
     let maze = vtla_datagen::antmaze::Maze::large();

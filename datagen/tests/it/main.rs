@@ -18,6 +18,7 @@ mod dataset_resume;
 mod episode_python;
 mod episode_roundtrip;
 mod episode_viewer;
+mod eval_scorers;
 mod panda_solver;
 mod panda_tasks;
 mod render_images;
