@@ -25,7 +25,7 @@ use super::writer::EpisodeWriter;
 use crate::antmaze::ant::LEG_SIGNS;
 use crate::antmaze::calibrate::{LAST_STEP, columns};
 use crate::antmaze::{AntRecord, Maze};
-use crate::render::{MazeGrid, MazeLayout, MazeRaster, encode_png};
+use crate::render::{MazeRaster, encode_png, episode_maze_raster, raster_rect};
 
 /// A capsule of radius 0.08 from the entity origin to `p`: a cylinder and two spheres.
 fn capsule(e: &mut foxglove::messages::SceneEntity, p: [f64; 3], col: foxglove::messages::Color) {
@@ -59,14 +59,9 @@ pub struct AntEpisodes {
 impl AntEpisodes {
     /// Rasters of `resolution` x `resolution` pixels (default 64).
     pub fn new(resolution: u32, palettes: Vec<Palette>) -> Result<Self> {
-        let maze = Maze::large();
-        let walls = (0..maze.rows())
-            .map(|r| (0..maze.cols()).map(|c| !maze.is_free((r, c))).collect())
-            .collect();
-        let raster = MazeRaster::new(MazeGrid::new(walls)?, MazeLayout::default(), resolution)?;
         Ok(AntEpisodes {
-            maze,
-            raster,
+            maze: Maze::large(),
+            raster: episode_maze_raster(resolution)?,
             palettes,
         })
     }
@@ -190,16 +185,7 @@ impl AntEpisodes {
         let graph = TaskGraph::new(&formula, &aps)?;
         let frame = *self.raster.frame();
         let (width, height) = frame.image_size();
-        let rect = {
-            let [sx, sy] = frame.pixel_size();
-            let c0 = frame.pixel_centre(0, 0);
-            [
-                c0[0] - sx / 2.0,
-                c0[0] - sx / 2.0 + sx * f64::from(width),
-                c0[1] + sy / 2.0 - sy * f64::from(height),
-                c0[1] + sy / 2.0,
-            ]
-        };
+        let rect = raster_rect(&frame);
         let mut views = vec![ViewMsg {
             name: "map".into(),
             width,

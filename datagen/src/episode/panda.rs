@@ -24,7 +24,8 @@ use super::fox;
 use super::writer::EpisodeWriter;
 use crate::panda::{PandaRecord, goal_predicate, obstacle_predicate, panda_aps};
 use crate::render::{
-    PandaRenderConfig, PandaRenderer, TABLE_TOP_Z, TABLE_X, TABLE_Y, TableScene, encode_png,
+    PandaRenderer, TABLE_TOP_Z, TABLE_X, TABLE_Y, encode_png, episode_panda_renderer,
+    panda_record_views,
 };
 
 /// Token grids stored per object: 4 x 4, 8 x 8, 16 x 16.
@@ -71,11 +72,7 @@ pub fn serde_name<T: serde::Serialize>(v: &T) -> String {
 impl PandaEpisodes {
     /// Creates the renderer (`resolution` x `resolution` views) and the robot model.
     pub fn new(resolution: u32, palettes: Vec<Palette>) -> Result<Self> {
-        let renderer = PandaRenderer::new(PandaRenderConfig {
-            width: resolution,
-            height: resolution,
-            ..PandaRenderConfig::default()
-        })?;
+        let renderer = episode_panda_renderer(resolution, resolution)?;
         let robot = Robot::panda()?;
         let chain = robot.panda_arm_chain()?;
         Ok(PandaEpisodes {
@@ -154,12 +151,7 @@ impl PandaEpisodes {
         let t_render = Instant::now();
         let mut pngs: Vec<(String, String, Vec<u8>)> = Vec::new();
         for &palette in &self.palettes {
-            let scene = TableScene {
-                objects: rec.objects.clone(),
-                palette,
-                floor: false,
-            };
-            let imgs = self.renderer.render(&scene)?;
+            let imgs = panda_record_views(&mut self.renderer, &rec.objects, palette)?;
             for (view, img) in PandaView::ALL.iter().zip(imgs) {
                 pngs.push((
                     view.name().to_owned(),

@@ -62,6 +62,17 @@ pub enum RenderError {
     /// A maze grid is empty or ragged.
     #[error("maze grid must be non-empty and rectangular: {0}")]
     BadMaze(String),
+    /// A stored episode's view is not one that datagen draws (unknown name,
+    /// other size, calibration or raster rectangle).
+    #[error("record {record}, view {view:?}: {reason}")]
+    EpisodeView {
+        /// Record index.
+        record: u64,
+        /// View name.
+        view: String,
+        /// What differs.
+        reason: String,
+    },
     /// PNG encoding or decoding failed.
     #[error("PNG encoding failed")]
     Png(#[from] image::ImageError),

@@ -9,6 +9,10 @@
 //!   drawn from the URDF visuals by [`RobotDrawer`].
 //! - [`MazeRaster`]: the two AntMaze 64 x 64 semantic rasters (map, targets),
 //!   drawn on the CPU.
+//! - [`EpisodeViews`]: the views of a stored episode drawn again, with the
+//!   same functions the episode writer uses ([`episode_panda_renderer`],
+//!   [`panda_record_views`], [`episode_maze_raster`]), in any palette and
+//!   with object ids relabelled (colour-permutation interventions).
 //! - [`ContactSheet`]: views side by side for people; [`encode_png`].
 //! - [`DemoScene`]: a fixed scene generator for tests and benches (the
 //!   `datagen render` command uses the real samplers).
@@ -57,6 +61,7 @@
 mod contact_sheet;
 mod demo;
 mod draw;
+mod episode_views;
 mod error;
 mod mesh;
 mod panda_renderer;
@@ -70,6 +75,10 @@ pub use contact_sheet::{
 };
 pub use demo::{ANTMAZE_LARGE, DemoScene, mix};
 pub use draw::{Detail, DrawItem, Geometry, translation};
+pub use episode_views::{
+    EpisodeViews, episode_maze_raster, episode_panda_renderer, panda_record_views, raster_rect,
+    relabel_objects,
+};
 pub use error::{RenderError, Result};
 pub use mesh::TriMesh;
 pub use panda_renderer::{PandaRenderConfig, PandaRenderer};

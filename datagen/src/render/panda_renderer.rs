@@ -2,7 +2,7 @@
 //! table, objects) from one reusable [`Renderer`].
 
 use image::RgbImage;
-use vtla::camera::{PandaView, PinholeCamera};
+use vtla::camera::{ImageProjection, PandaView, PinholeCamera};
 use vtla::palette::scene_colours;
 use vtla::robot::PANDA_Q0;
 
@@ -69,6 +69,22 @@ impl PandaRenderer {
     /// The cameras, in [`PandaView::ALL`] order.
     pub fn cameras(&self) -> &[PinholeCamera] {
         &self.cameras
+    }
+
+    /// Changes the size of both views (same poses and fields of view; the
+    /// device and the posed robot stay). Nothing happens at the current size.
+    pub fn set_image_size(&mut self, width: u32, height: u32) -> Result<()> {
+        if self
+            .cameras
+            .iter()
+            .any(|c| c.image_size() != (width, height))
+        {
+            self.cameras = PandaView::ALL
+                .iter()
+                .map(|v| v.camera(width, height))
+                .collect::<std::result::Result<Vec<_>, _>>()?;
+        }
+        Ok(())
     }
 
     /// The underlying renderer (adapter info, extra meshes).

@@ -16,6 +16,7 @@ mod cli_output;
 mod datagen_cli;
 mod dataset_resume;
 mod episode_python;
+mod episode_rerender;
 mod episode_roundtrip;
 mod episode_viewer;
 mod panda_solver;
