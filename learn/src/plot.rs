@@ -163,19 +163,33 @@ pub fn success_curves(
         .map_err(|e| err(e.to_string()))?;
     for (i, (label, c)) in runs.iter().enumerate() {
         let colour = Palette99::pick(i).to_rgba();
-        let pts: Vec<(f64, f64, f64)> = c.iter().map(|&(k, m, s)| ((k as f64).log2(), m, s)).collect();
+        let pts: Vec<(f64, f64, f64)> = c
+            .iter()
+            .map(|&(k, m, s)| ((k as f64).log2(), m, s))
+            .collect();
         let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, (p.1 + p.2).min(100.0))).collect();
         band.extend(pts.iter().rev().map(|p| (p.0, (p.1 - p.2).max(0.0))));
         chart
-            .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.2).filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                band,
+                colour.mix(0.2).filled(),
+            )))
             .map_err(|e| err(e.to_string()))?;
         chart
-            .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.1)),
+                colour.stroke_width(2),
+            ))
             .map_err(|e| err(e.to_string()))?
             .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+            });
         chart
-            .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, colour.filled())))
+            .draw_series(
+                pts.iter()
+                    .map(|p| Circle::new((p.0, p.1), 3, colour.filled())),
+            )
             .map_err(|e| err(e.to_string()))?;
     }
     chart
@@ -193,7 +207,10 @@ pub fn success_curves(
 pub fn family_bars(runs: &[(String, Vec<(String, f64)>)], title: &str, out: &Path) -> Result<()> {
     let err = plot_err(out);
     let families: Vec<String> = {
-        let mut f: Vec<String> = runs.iter().flat_map(|(_, v)| v.iter().map(|p| p.0.clone())).collect();
+        let mut f: Vec<String> = runs
+            .iter()
+            .flat_map(|(_, v)| v.iter().map(|p| p.0.clone()))
+            .collect();
         f.sort();
         f.dedup();
         f
@@ -215,7 +232,11 @@ pub fn family_bars(runs: &[(String, Vec<(String, f64)>)], title: &str, out: &Pat
         .x_labels(families.len().max(1) * 2 + 1)
         .x_label_formatter(&move |x| {
             let i = x.floor() as usize;
-            if (x - x.floor() - 0.5).abs() < 0.26 { names.get(i).cloned().unwrap_or_default() } else { String::new() }
+            if (x - x.floor() - 0.5).abs() < 0.26 {
+                names.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
         })
         .y_desc("Success (%)")
         .draw()
@@ -227,7 +248,10 @@ pub fn family_bars(runs: &[(String, Vec<(String, f64)>)], title: &str, out: &Pat
             .draw_series(vals.iter().filter_map(|(f, v)| {
                 let i = families.iter().position(|x| x == f)? as f64;
                 let x0 = i + 0.1 + r as f64 * w;
-                Some(Rectangle::new([(x0, 0.0), (x0 + w * 0.95, *v)], colour.filled()))
+                Some(Rectangle::new(
+                    [(x0, 0.0), (x0 + w * 0.95, *v)],
+                    colour.filled(),
+                ))
             }))
             .map_err(|e| err(e.to_string()))?
             .label(label.clone())
@@ -257,7 +281,8 @@ pub fn attention_matrices(
     let (w0, h0) = (110i32, 40i32);
     let pw = w0 + cell * cols.len().max(1) as i32 + 20;
     let height = (h0 + cell * rows.len().max(1) as i32 + 30) as u32;
-    let root = BitMapBackend::new(out, ((pw * panels.len().max(1) as i32) as u32, height)).into_drawing_area();
+    let root = BitMapBackend::new(out, ((pw * panels.len().max(1) as i32) as u32, height))
+        .into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let font = ("sans-serif", 14).into_font();
     for (p, (title, m, marks)) in panels.iter().enumerate() {
@@ -265,26 +290,44 @@ pub fn attention_matrices(
         root.draw(&Text::new(title.clone(), (x0 + 10, 8), font.clone()))
             .map_err(|e| err(e.to_string()))?;
         for (j, c) in cols.iter().enumerate() {
-            root.draw(&Text::new(c.clone(), (x0 + w0 + j as i32 * cell + 10, h0 - 16), font.clone()))
-                .map_err(|e| err(e.to_string()))?;
+            root.draw(&Text::new(
+                c.clone(),
+                (x0 + w0 + j as i32 * cell + 10, h0 - 16),
+                font.clone(),
+            ))
+            .map_err(|e| err(e.to_string()))?;
         }
         for (i, row) in m.iter().enumerate() {
             let y = h0 + i as i32 * cell;
             if let Some(r) = rows.get(i) {
-                root.draw(&Text::new(r.clone(), (x0 + 6, y + cell / 2 - 7), font.clone()))
-                    .map_err(|e| err(e.to_string()))?;
+                root.draw(&Text::new(
+                    r.clone(),
+                    (x0 + 6, y + cell / 2 - 7),
+                    font.clone(),
+                ))
+                .map_err(|e| err(e.to_string()))?;
             }
             for (j, v) in row.iter().enumerate() {
                 let x = x0 + w0 + j as i32 * cell;
                 let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
-                root.draw(&Rectangle::new([(x, y), (x + cell - 2, y + cell - 2)], RGBColor(255, shade, shade).filled()))
-                    .map_err(|e| err(e.to_string()))?;
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell - 2, y + cell - 2)],
+                    RGBColor(255, shade, shade).filled(),
+                ))
+                .map_err(|e| err(e.to_string()))?;
                 if marks.get(i) == Some(&j) {
-                    root.draw(&Rectangle::new([(x, y), (x + cell - 2, y + cell - 2)], BLACK.stroke_width(3)))
-                        .map_err(|e| err(e.to_string()))?;
-                }
-                root.draw(&Text::new(format!("{v:.2}"), (x + 6, y + cell / 2 - 7), font.clone()))
+                    root.draw(&Rectangle::new(
+                        [(x, y), (x + cell - 2, y + cell - 2)],
+                        BLACK.stroke_width(3),
+                    ))
                     .map_err(|e| err(e.to_string()))?;
+                }
+                root.draw(&Text::new(
+                    format!("{v:.2}"),
+                    (x + 6, y + cell / 2 - 7),
+                    font.clone(),
+                ))
+                .map_err(|e| err(e.to_string()))?;
             }
         }
     }
@@ -309,11 +352,19 @@ pub fn attention_heatmaps(
     for (r, (_, maps)) in rows.iter().enumerate() {
         let hi = maps.iter().flatten().copied().fold(1e-12, f64::max);
         for (v, img) in images.iter().enumerate() {
-            let img = image::imageops::resize(img, tile, tile, image::imageops::FilterType::Nearest);
+            let img =
+                image::imageops::resize(img, tile, tile, image::imageops::FilterType::Nearest);
             let map = maps.get(v);
             for (x, y, p) in img.enumerate_pixels() {
-                let (gx, gy) = ((x as usize * grid) / tile as usize, (y as usize * grid) / tile as usize);
-                let a = map.and_then(|m| m.get(gy * grid + gx)).copied().unwrap_or(0.0) / hi;
+                let (gx, gy) = (
+                    (x as usize * grid) / tile as usize,
+                    (y as usize * grid) / tile as usize,
+                );
+                let a = map
+                    .and_then(|m| m.get(gy * grid + gx))
+                    .copied()
+                    .unwrap_or(0.0)
+                    / hi;
                 let a = a.clamp(0.0, 1.0) * 0.75;
                 let blend = |c: u8, t: f64| ((1.0 - a) * c as f64 * 0.7 + a * t) as u8;
                 canvas.put_pixel(
@@ -329,8 +380,12 @@ pub fn attention_heatmaps(
     let root = BitMapBackend::with_buffer(canvas.as_mut(), (width, height)).into_drawing_area();
     let font = ("sans-serif", 15).into_font();
     for (r, (label, _)) in rows.iter().enumerate() {
-        root.draw(&Text::new(label.clone(), (6, r as i32 * tile as i32 + tile as i32 / 2 - 8), font.clone()))
-            .map_err(|e| err(e.to_string()))?;
+        root.draw(&Text::new(
+            label.clone(),
+            (6, r as i32 * tile as i32 + tile as i32 / 2 - 8),
+            font.clone(),
+        ))
+        .map_err(|e| err(e.to_string()))?;
     }
     root.present().map_err(|e| err(e.to_string()))?;
     drop(root);

@@ -12,9 +12,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vtla::episode::Dataset;
 use vtla::eval::{SignalsFile, robustness_json};
 use vtla::stl::{Formula, Monitor, SmoothMonitor, SmoothWorkspace};
-use vtla_learn::eval::{
-    self, Intervention, Progress, SetSizes, Summary, SuccessOptions, TaskSet,
-};
+use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
 use vtla_learn::{DeviceChoice, Generator};
 
 /// Evaluate trained Vision-TL-Action runs and score trajectories against STL tasks.
@@ -281,7 +279,6 @@ fn robustness(
     Ok(())
 }
 
-
 fn bar(total: u64, done: u64, msg: &str) -> ProgressBar {
     let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
     if let Ok(style) =
@@ -361,7 +358,13 @@ fn success(a: &SuccessArgs) -> Result<()> {
         strict: a.strict,
     };
     let mut pb: Option<ProgressBar> = None;
-    let (spec, results) = eval::run_success(&opts, None, &mut |p| match p {
+    let mut views = vtla_datagen::render::EpisodeViews::new();
+    let renderer: Option<&mut dyn eval::ViewRenderer> = matches!(
+        a.intervention,
+        Intervention::ColourPerm | Intervention::JointPerm
+    )
+    .then_some(&mut views as &mut dyn eval::ViewRenderer);
+    let (spec, results) = eval::run_success(&opts, renderer, &mut |p| match p {
         Progress::Start { done, total } => {
             pb = Some(bar(total as u64, done as u64, "tasks x seeds"));
         }
@@ -372,7 +375,11 @@ fn success(a: &SuccessArgs) -> Result<()> {
                     "record {} seed {}: {}",
                     r.key.record,
                     r.seed,
-                    if r.first_success.is_some() { "solved" } else { "not solved" }
+                    if r.first_success.is_some() {
+                        "solved"
+                    } else {
+                        "not solved"
+                    }
                 ));
             }
         }
@@ -402,13 +409,15 @@ fn compare(a: &Path, b: &Path, out: Option<&Path>) -> Result<()> {
 
 fn grounding(a: &GroundingArgs) -> Result<()> {
     let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
-    let (g, _) = Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
+    let (g, _) =
+        Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let base = a
         .baseline
         .as_ref()
         .map(|b| Generator::load(b, device).with_context(|| format!("loading {}", b.display())))
         .transpose()?;
-    let ds = Dataset::open(&a.data).with_context(|| format!("opening dataset {}", a.data.display()))?;
+    let ds =
+        Dataset::open(&a.data).with_context(|| format!("opening dataset {}", a.data.display()))?;
     let id = vtla_learn::train::dataset_id(&a.data)?;
     let tasks = eval::select(&ds, &id, a.set.set, a.set.sizes())?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -439,7 +448,10 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
         "metrics": summary,
         "paired_vs_baseline": paired,
     });
-    std::fs::write(a.out.join("grounding.json"), serde_json::to_string_pretty(&doc)?)?;
+    std::fs::write(
+        a.out.join("grounding.json"),
+        serde_json::to_string_pretty(&doc)?,
+    )?;
     // Figures of one task.
     let shown = a
         .show_record
@@ -474,7 +486,11 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
     }
     if let Some(t) = shown {
         let ep = ds.record(t.task.key.record)?;
-        let rows: Vec<String> = t.ap_nodes.iter().map(|(n, o)| format!("node {n} (O{o})")).collect();
+        let rows: Vec<String> = t
+            .ap_nodes
+            .iter()
+            .map(|(n, o)| format!("node {n} (O{o})"))
+            .collect();
         let cols: Vec<String> = t.objects.iter().map(|o| format!("O{o}")).collect();
         let mark = |swapped: bool| -> Vec<usize> {
             t.ap_nodes
@@ -531,7 +547,10 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
     }
     std::fs::write(a.out.join("report.md"), md)?;
     for m in summary.iter().filter(|m| !m.metric.contains(".head")) {
-        eprintln!("{}: {:.3} [{:.3}, {:.3}]", m.metric, m.value.mean, m.value.lo, m.value.hi);
+        eprintln!(
+            "{}: {:.3} [{:.3}, {:.3}]",
+            m.metric, m.value.mean, m.value.lo, m.value.hi
+        );
     }
     eprintln!("wrote {}", a.out.join("report.md").display());
     Ok(())
@@ -563,7 +582,11 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
         summaries.push((e.clone(), s));
     }
     vtla_learn::plot::success_curves(&curves, title, &out.join("success.png"))?;
-    vtla_learn::plot::family_bars(&bars, &format!("{title}: per family at max K"), &out.join("families.png"))?;
+    vtla_learn::plot::family_bars(
+        &bars,
+        &format!("{title}: per family at max K"),
+        &out.join("families.png"),
+    )?;
     md.push_str("Success@K (%), mean +- sample std over seeds:\n\n| K |");
     for (e, s) in &summaries {
         md.push_str(&format!(" {} ({}) |", s.spec.model, e.display()));
@@ -587,7 +610,12 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
     md.push_str("\n![Success@K](success.png)\n\n![per family](families.png)\n");
     for other in evals.iter().skip(1) {
         let c = eval::compare(&evals[0], other)?;
-        md.push_str(&format!("\n## {} vs {}\n\n{}", evals[0].display(), other.display(), c.markdown()));
+        md.push_str(&format!(
+            "\n## {} vs {}\n\n{}",
+            evals[0].display(),
+            other.display(),
+            c.markdown()
+        ));
     }
     for (e, s) in &summaries {
         md.push_str(&format!(

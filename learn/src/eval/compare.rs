@@ -82,7 +82,9 @@ fn per_task(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> BTreeMap<
         .collect();
     let mut acc: BTreeMap<TaskKey, (Vec<f64>, usize)> = BTreeMap::new();
     for r in results {
-        let e = acc.entry(r.key.clone()).or_insert_with(|| (vec![0.0; idx.len()], 0));
+        let e = acc
+            .entry(r.key.clone())
+            .or_insert_with(|| (vec![0.0; idx.len()], 0));
         for (j, &i) in idx.iter().enumerate() {
             e.0[j] += r.success.get(i).copied().unwrap_or(false) as u8 as f64;
         }

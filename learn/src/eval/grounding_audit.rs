@@ -31,9 +31,9 @@ use vtla::episode::{Domain, Episode};
 
 use super::intervention::{self, Intervention};
 use super::task_set::Task;
+use crate::Generator;
 use crate::data::{TensorCache, condition_input};
 use crate::error::{LearnError, Result};
-use crate::Generator;
 
 /// The node-averaged metrics of one attention (one layer and head, or the
 /// head average).
@@ -104,7 +104,11 @@ fn to_3d(t: &Tensor) -> Result<Vec<Vec<Vec<f64>>>> {
     let flat = Vec::<f64>::try_from(&t.flatten(0, -1))?;
     let (a, b, c) = (s[0] as usize, s[1] as usize, s[2] as usize);
     Ok((0..a)
-        .map(|i| (0..b).map(|j| flat[(i * b + j) * c..][..c].to_vec()).collect())
+        .map(|i| {
+            (0..b)
+                .map(|j| flat[(i * b + j) * c..][..c].to_vec())
+                .collect()
+        })
         .collect())
 }
 
@@ -155,7 +159,11 @@ fn forward(g: &Generator, ep: Episode) -> Result<Forward> {
 }
 
 fn mass(row: &[f64], set: &[bool]) -> f64 {
-    row.iter().zip(set).filter(|(_, s)| **s).map(|(a, _)| a).sum()
+    row.iter()
+        .zip(set)
+        .filter(|(_, s)| **s)
+        .map(|(a, _)| a)
+        .sum()
 }
 
 fn avg(xs: &[f64]) -> Option<f64> {
@@ -190,7 +198,11 @@ pub fn js_divergence(p: &[f64], q: &[f64]) -> f64 {
             .map(|(x, y)| (x / sa) * ((x / sa) / y).log2())
             .sum()
     };
-    let m: Vec<f64> = p.iter().zip(q).map(|(a, b)| 0.5 * (a / sp + b / sq)).collect();
+    let m: Vec<f64> = p
+        .iter()
+        .zip(q)
+        .map(|(a, b)| 0.5 * (a / sp + b / sq))
+        .collect();
     0.5 * kl(p, sp, &m) + 0.5 * kl(q, sq, &m)
 }
 
@@ -224,9 +236,14 @@ fn object_pixels(ep: &Episode, id: u32) -> Vec<Option<[f64; 2]>> {
                     };
                     view.camera(v.width, v.height).ok()?.project(o.centre)
                 }
-                Domain::Antmaze => RasterFrame::antmaze(v.width, v.height).ok()?.project(o.centre),
+                Domain::Antmaze => RasterFrame::antmaze(v.width, v.height)
+                    .ok()?
+                    .project(o.centre),
             }?;
-            (uv[0] >= -0.5 && uv[1] >= -0.5 && uv[0] < v.width as f64 - 0.5 && uv[1] < v.height as f64 - 0.5)
+            (uv[0] >= -0.5
+                && uv[1] >= -0.5
+                && uv[0] < v.width as f64 - 0.5
+                && uv[1] < v.height as f64 - 0.5)
                 .then_some(uv)
         })
         .collect()
@@ -235,14 +252,25 @@ fn object_pixels(ep: &Episode, id: u32) -> Vec<Option<[f64; 2]>> {
 /// Audits one task with the model of `g`.
 pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGrounding> {
     let grid = g.config.model.grid as usize;
-    let sizes: Vec<(u32, u32)> = ep.record.views.iter().map(|v| (v.width, v.height)).collect();
+    let sizes: Vec<(u32, u32)> = ep
+        .record
+        .views
+        .iter()
+        .map(|v| (v.width, v.height))
+        .collect();
     let swap = intervention::swap_pair(ep);
     let mut swapped_ep = ep.clone();
-    intervention::apply(Intervention::IdSwap, &mut swapped_ep, 0, &g.config.data.palette, None)
-        .map_err(|e| LearnError::Dataset {
-            path: ep.file.clone(),
-            reason: e.to_string(),
-        })?;
+    intervention::apply(
+        Intervention::IdSwap,
+        &mut swapped_ep,
+        0,
+        &g.config.data.palette,
+        None,
+    )
+    .map_err(|e| LearnError::Dataset {
+        path: ep.file.clone(),
+        reason: e.to_string(),
+    })?;
     let f0 = forward(g, ep.clone())?;
     let f1 = forward(g, swapped_ep)?;
     let visible: Vec<u32> = (0..f0.tokens.len())
@@ -257,8 +285,10 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
         .filter(|(_, o)| **o >= 0 && visible.contains(&(**o as u32)))
         .map(|(n, o)| (n, *o as u32))
         .collect();
-    let pixels: Vec<(u32, Vec<Option<[f64; 2]>>)> =
-        visible.iter().map(|&id| (id, object_pixels(ep, id))).collect();
+    let pixels: Vec<(u32, Vec<Option<[f64; 2]>>)> = visible
+        .iter()
+        .map(|&id| (id, object_pixels(ep, id)))
+        .collect();
     let tokens_of = |id: u32| &f0.tokens[id as usize];
     let metrics = |att: &[Vec<f64>], att_swapped: &[Vec<f64>]| -> HeadMetrics {
         let (mut dom, mut top, mut shift, mut loc) = (vec![], vec![], vec![], vec![]);
@@ -281,7 +311,11 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
                     let y = if o == a { b } else { a };
                     let pref = |r: &[f64]| {
                         let (mx, my) = (mass(r, tokens_of(o)), mass(r, tokens_of(y)));
-                        if mx + my > 0.0 { (mx - my) / (mx + my) } else { 0.0 }
+                        if mx + my > 0.0 {
+                            (mx - my) / (mx + my)
+                        } else {
+                            0.0
+                        }
                     };
                     shift.push(pref(row) - pref(&att_swapped[n]));
                 }
@@ -341,9 +375,15 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
                 .collect();
             for &(n, o) in &ap_nodes {
                 let score = |kk: &[f64]| q[n].iter().zip(kk).map(|(a, b)| a * b).sum::<f64>();
-                let s_o = keys.iter().find(|(id, _)| *id == o).map(|(_, kk)| score(kk));
+                let s_o = keys
+                    .iter()
+                    .find(|(id, _)| *id == o)
+                    .map(|(_, kk)| score(kk));
                 if let Some(s_o) = s_o {
-                    let rank = 1 + keys.iter().filter(|(id, kk)| *id != o && score(kk) > s_o).count();
+                    let rank = 1 + keys
+                        .iter()
+                        .filter(|(id, kk)| *id != o && score(kk) > s_o)
+                        .count();
                     acc.push((rank == 1) as u8 as f64);
                     rr.push(1.0 / rank as f64);
                 }
@@ -370,7 +410,12 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
     let matrix_of = |att: &[Vec<f64>]| -> Vec<Vec<f64>> {
         ap_nodes
             .iter()
-            .map(|&(n, _)| visible.iter().map(|&id| mass(&att[n], tokens_of(id))).collect())
+            .map(|&(n, _)| {
+                visible
+                    .iter()
+                    .map(|&id| mass(&att[n], tokens_of(id)))
+                    .collect()
+            })
             .collect()
     };
     Ok(TaskGrounding {
@@ -451,7 +496,10 @@ pub fn summarise(tasks: &[TaskGrounding]) -> Vec<MetricSummary> {
         .iter()
         .enumerate()
         .filter_map(|(i, name)| {
-            let xs: Vec<f64> = rows.iter().filter_map(|r| r.get(i).and_then(|x| x.1)).collect();
+            let xs: Vec<f64> = rows
+                .iter()
+                .filter_map(|r| r.get(i).and_then(|x| x.1))
+                .collect();
             let value = super::stats::bootstrap(&xs, super::stats::RESAMPLES)?;
             Some(MetricSummary {
                 metric: name.clone(),

@@ -150,6 +150,19 @@ pub trait ViewRenderer {
     ) -> Result<Vec<Vec<u8>>, String>;
 }
 
+/// Datagen's renderer: re-renders exactly as the episode writer did.
+impl ViewRenderer for vtla_datagen::render::EpisodeViews {
+    fn render(
+        &mut self,
+        ep: &Episode,
+        palette: &str,
+        relabel: &BTreeMap<u32, u32>,
+    ) -> Result<Vec<Vec<u8>>, String> {
+        let p: vtla::palette::Palette = palette.parse().map_err(|e| format!("{e}"))?;
+        self.render_png(ep, p, relabel).map_err(|e| e.to_string())
+    }
+}
+
 /// A derangement of the scene's object ids drawn from `(seed, record)` (the
 /// identity for a scene of one object).
 pub fn permutation(ep: &Episode, seed: u64) -> BTreeMap<u32, u32> {
@@ -268,8 +281,9 @@ pub fn apply<'r>(
         }
         Intervention::Branches(k) => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::mix(seed, record));
-            let f = vtla::stl::add_redundant_branches(&ep.record.formula_json, k as usize, &mut rng)
-                .map_err(graph_err)?;
+            let f =
+                vtla::stl::add_redundant_branches(&ep.record.formula_json, k as usize, &mut rng)
+                    .map_err(graph_err)?;
             let g = TaskGraph::new(&f, &ep.record.aps).map_err(graph_err)?;
             set_graph(ep, &g);
             Ok(Applied {
@@ -295,7 +309,11 @@ pub fn apply<'r>(
                 let views: Vec<String> = ep.record.views.iter().map(|v| v.name.clone()).collect();
                 for (view, png) in views.iter().zip(pngs) {
                     // A view without identity colours (the AntMaze map) stores "none".
-                    let at = |p: &str| ep.images.iter().position(|i| &i.view == view && i.palette == p);
+                    let at = |p: &str| {
+                        ep.images
+                            .iter()
+                            .position(|i| &i.view == view && i.palette == p)
+                    };
                     let k = at(palette).or_else(|| at("none")).ok_or_else(|| {
                         InterventionError::Render {
                             record,

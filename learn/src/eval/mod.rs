@@ -29,8 +29,8 @@ pub use grounding_audit::{
 pub use intervention::{Intervention, ViewRenderer};
 pub use scorer::{ScoredTask, TaskScorer};
 pub use success::{
-    DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks, model_input,
-    prefix_success, read_results, read_spec, run_success,
+    DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks,
+    model_input, prefix_success, read_results, read_spec, run_success,
 };
 pub use summary::{Rate, Summary, family_name};
 pub use task_set::{SetSizes, Task, TaskKey, TaskSet, TaskSetError, select};

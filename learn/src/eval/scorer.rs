@@ -22,6 +22,7 @@ use crate::error::{LearnError, Result};
 pub struct TaskScorer {
     domain: Domain,
     panda: Option<PandaScorer>,
+    maze: vtla_datagen::antmaze::Maze,
 }
 
 /// One task as the scorer needs it.
@@ -47,7 +48,11 @@ impl TaskScorer {
             })?),
             Domain::Antmaze => None,
         };
-        Ok(TaskScorer { domain, panda })
+        Ok(TaskScorer {
+            domain,
+            panda,
+            maze: vtla_datagen::antmaze::Maze::large(),
+        })
     }
 
     /// The joint path `q_0 ..= q_64` of a Panda candidate (`rows` of 14).
@@ -90,9 +95,72 @@ impl TaskScorer {
         if rho.is_nan() { f64::NEG_INFINITY } else { rho }
     }
 
-    /// The strict verdict of a candidate whose formula robustness is > 0
-    /// (wired to the core verdicts in the next change).
-    pub fn strict(&self, _task: &ScoredTask<'_>, _rows: &[f32]) -> bool {
-        false
+    /// The strict verdict, beyond the paper, of a candidate whose formula
+    /// robustness is > 0:
+    /// - Panda: the joint path also keeps the joint position and velocity
+    ///   limits, every control is within 1 rad/s, and the swept arm clears
+    ///   the table and obstacles ([`PandaScorer::check_motion`], the check
+    ///   datagen's demonstrations pass).
+    /// - AntMaze: the candidate's 512 actions, executed open loop in the
+    ///   rapier ant from the task's start state
+    ///   ([`vtla_datagen::antmaze::execute_actions`]), keep the torso upright
+    ///   and the executed path satisfies the formula.
+    ///
+    /// Open-loop execution is chaotic: measured on a stored demonstration,
+    /// rounding its f64 actions to f32 (the model's precision) moves the
+    /// executed end point by about 10 m, so this verdict is far stricter
+    /// than the paper's path score and reads as "would these actions work
+    /// unchanged", not as a tracking result.
+    pub fn strict(&self, task: &ScoredTask<'_>, rows: &[f32]) -> bool {
+        match (self.domain, &self.panda) {
+            (Domain::Panda, Some(p)) => {
+                let q = Self::panda_states(task.ego, rows);
+                let u: Vec<[f64; 7]> = rows
+                    .chunks_exact(14)
+                    .map(|r| std::array::from_fn(|j| r[7 + j] as f64))
+                    .collect();
+                p.check_motion(&q, &u, &task.episode.record.objects).is_ok()
+            }
+            (Domain::Antmaze, _) => {
+                let actions: Vec<[f64; 8]> = rows
+                    .chunks_exact(10)
+                    .map(|r| std::array::from_fn(|j| r[2 + j] as f64))
+                    .collect();
+                self.antmaze_executed(task, &actions)
+            }
+            (Domain::Panda, None) => false,
+        }
+    }
+
+    /// AntMaze: `actions` executed open loop in the rapier ant from the
+    /// episode's start state (its first demonstration's observation 0) stay
+    /// upright and satisfy the formula.
+    pub fn antmaze_executed(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> bool {
+        let Some(start) = task
+            .episode
+            .demos
+            .first()
+            .and_then(|d| d.observations().ok())
+            .and_then(|o| o.first().copied())
+        else {
+            return false;
+        };
+        match vtla_datagen::antmaze::execute_actions(&self.maze, &start, actions) {
+            Ok(run) => run.upright() && antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0,
+            Err(_) => false,
+        }
+    }
+}
+
+impl<'a> ScoredTask<'a> {
+    /// The task of episode `ep` (its stored formula and predicate table) from
+    /// the initial state `ego`.
+    pub fn new(ep: &'a Episode, ego: &'a [f32]) -> ScoredTask<'a> {
+        ScoredTask {
+            formula: &ep.record.formula_json,
+            aps: &ep.record.aps,
+            ego,
+            episode: ep,
+        }
     }
 }

@@ -218,10 +218,7 @@ pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
                 tracing::warn!("{}: dropped a torn last line", path.display());
             }
             Err(e) => {
-                return Err(bad_out(
-                    out,
-                    format!("tasks.jsonl line {}: {e}", i + 1),
-                ));
+                return Err(bad_out(out, format!("tasks.jsonl line {}: {e}", i + 1)));
             }
             Ok(_) => unreachable_line(),
         }
@@ -253,7 +250,10 @@ pub fn run_success<'r>(
     let (mut g, ck) = Generator::load(&opts.run, opts.device)?;
     if let Some(b) = opts.sample_batch {
         if b < 1 {
-            return Err(bad_out(&opts.out, format!("--sample-batch {b}: must be >= 1")));
+            return Err(bad_out(
+                &opts.out,
+                format!("--sample-batch {b}: must be >= 1"),
+            ));
         }
         g.config.train.sample_batch = b;
     }
@@ -281,10 +281,11 @@ pub fn run_success<'r>(
         return Err(bad_out(&opts.out, "--seeds needs at least one seed".into()));
     }
     let did = dataset_id(&opts.data)?;
-    let tasks = task_set::select(&ds, &did, opts.set, opts.sizes).map_err(|e| LearnError::Dataset {
-        path: opts.data.clone(),
-        reason: e.to_string(),
-    })?;
+    let tasks =
+        task_set::select(&ds, &did, opts.set, opts.sizes).map_err(|e| LearnError::Dataset {
+            path: opts.data.clone(),
+            reason: e.to_string(),
+        })?;
     let steps = opts.steps.unwrap_or(g.config.train.sample_steps);
     let spec = EvalSpec {
         format: EVAL_FORMAT,
@@ -317,7 +318,12 @@ pub fn run_success<'r>(
                 .into_iter()
                 .flatten()
                 .filter(|(k, v)| b.get(k.as_str()) != Some(v))
-                .map(|(k, v)| format!("{k}: {v} -> {}", b.get(k.as_str()).cloned().unwrap_or_default()))
+                .map(|(k, v)| {
+                    format!(
+                        "{k}: {v} -> {}",
+                        b.get(k.as_str()).cloned().unwrap_or_default()
+                    )
+                })
                 .collect();
             return Err(bad_out(
                 &opts.out,
@@ -369,7 +375,8 @@ pub fn run_success<'r>(
                 kmax,
                 renderer.as_deref_mut(),
             )?;
-            let mut line = serde_json::to_string(&r).map_err(|e| bad_out(&opts.out, e.to_string()))?;
+            let mut line =
+                serde_json::to_string(&r).map_err(|e| bad_out(&opts.out, e.to_string()))?;
             line.push('\n');
             file.write_all(line.as_bytes()).map_err(io(&jsonl))?;
             file.sync_data().map_err(io(&jsonl))?;
@@ -392,16 +399,22 @@ pub fn model_input<'r>(
 ) -> Result<(crate::model::ConditionInput, Tensor, intervention::Applied)> {
     let cspec = cache_spec(&g.config);
     let mut ep = ep.clone();
-    let applied = intervention::apply(iv, &mut ep, seed, &cspec.palette, renderer).map_err(|e| {
-        LearnError::Dataset {
-            path: ep.file.clone(),
-            reason: e.to_string(),
-        }
-    })?;
+    let applied =
+        intervention::apply(iv, &mut ep, seed, &cspec.palette, renderer).map_err(|e| {
+            LearnError::Dataset {
+                path: ep.file.clone(),
+                reason: e.to_string(),
+            }
+        })?;
     let cache = TensorCache::from_episodes(vec![ep], &cspec)?;
     let ego = cache.ego.get(0);
     let device = g.vs.device();
-    let mut input = condition_input(&cache, &Tensor::from_slice(&[0i64]), &ego.reshape([1, -1]), device);
+    let mut input = condition_input(
+        &cache,
+        &Tensor::from_slice(&[0i64]),
+        &ego.reshape([1, -1]),
+        device,
+    );
     let views = input.images.size()[1] as usize;
     let mask = iv.view_mask(views);
     if mask.iter().any(|&m| m != 1.0) {
@@ -427,8 +440,8 @@ fn evaluate_task<'r>(
     renderer: Option<&mut (dyn ViewRenderer + 'r)>,
 ) -> Result<TaskResult> {
     let original = ds.record(task.key.record)?;
-    let (input, ego, applied) =
-        model_input(g, &original, spec.intervention, seed, renderer).map_err(|e| match e {
+    let (input, ego, applied) = model_input(g, &original, spec.intervention, seed, renderer)
+        .map_err(|e| match e {
             LearnError::Dataset { reason, .. } => LearnError::Dataset {
                 path: PathBuf::from(&spec.data),
                 reason,
@@ -442,12 +455,7 @@ fn evaluate_task<'r>(
     let flat = Vec::<f32>::try_from(&x.flatten(0, -1))?;
     let per = (t * d) as usize;
     let ego_v = Vec::<f32>::try_from(&ego)?;
-    let scored = ScoredTask {
-        formula: &original.record.formula_json,
-        aps: &original.record.aps,
-        ego: &ego_v,
-        episode: &original,
-    };
+    let scored = ScoredTask::new(&original, &ego_v);
     let t1 = Instant::now();
     let rhos: Vec<f64> = {
         use rayon::prelude::*;

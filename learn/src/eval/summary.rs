@@ -99,7 +99,10 @@ impl Summary {
         for r in &all {
             *per_task.entry(&r.key).or_default() += 1;
         }
-        let tasks = per_task.values().filter(|&&n| n == spec.seeds.len()).count();
+        let tasks = per_task
+            .values()
+            .filter(|&&n| n == spec.seeds.len())
+            .count();
         let complete = tasks == per_task.len() && tasks > 0;
         let by_k = |rs: &[&TaskResult], strict: bool| -> BTreeMap<usize, Rate> {
             spec.ks
@@ -113,7 +116,11 @@ impl Summary {
         let families: std::collections::BTreeSet<u32> = all.iter().map(|r| r.family).collect();
         for f in families {
             let rs: Vec<&TaskResult> = all.iter().copied().filter(|r| r.family == f).collect();
-            let n = rs.iter().map(|r| &r.key).collect::<std::collections::BTreeSet<_>>().len();
+            let n = rs
+                .iter()
+                .map(|r| &r.key)
+                .collect::<std::collections::BTreeSet<_>>()
+                .len();
             family_tasks.insert(family_name(f).to_owned(), n);
             per_family.insert(family_name(f).to_owned(), by_k(&rs, false));
         }
@@ -143,7 +150,11 @@ impl Summary {
             reason: e.to_string(),
         })?;
         crate::tensor_io::write_atomic(&out.join("summary.json"), json.as_bytes())?;
-        let label = format!("{} ({})", self.spec.model, self.spec.intervention.label(self.spec.domain));
+        let label = format!(
+            "{} ({})",
+            self.spec.model,
+            self.spec.intervention.label(self.spec.domain)
+        );
         crate::plot::success_curves(
             &[(label, self.curve())],
             &format!("Success@K, {} {}", domain_name(self), self.spec.set.name()),
@@ -154,7 +165,10 @@ impl Summary {
 
     /// `(k, mean, std)` of formula success.
     pub fn curve(&self) -> Vec<(usize, f64, f64)> {
-        self.success.iter().map(|(&k, r)| (k, r.mean, r.std)).collect()
+        self.success
+            .iter()
+            .map(|(&k, r)| (k, r.mean, r.std))
+            .collect()
     }
 
     /// The report text.
@@ -165,7 +179,15 @@ impl Summary {
             md.push_str(l);
             md.push('\n');
         };
-        push(&mut md, &format!("# Success@K: {} on {} ({})", s.model, domain_name(self), s.set.name()));
+        push(
+            &mut md,
+            &format!(
+                "# Success@K: {} on {} ({})",
+                s.model,
+                domain_name(self),
+                s.set.name()
+            ),
+        );
         push(&mut md, "");
         push(
             &mut md,
@@ -178,13 +200,20 @@ impl Summary {
                 s.dataset,
                 s.intervention.label(s.domain),
                 self.tasks,
-                if self.complete { "" } else { " (incomplete: rerun to finish)" },
+                if self.complete {
+                    ""
+                } else {
+                    " (incomplete: rerun to finish)"
+                },
                 s.seeds,
                 s.steps
             ),
         );
         push(&mut md, "");
-        push(&mut md, "Success = exact robustness at t = 0 > 0 of the task's formula for one of the first K candidates (nested prefixes); mean +- sample std over seeds, in %.");
+        push(
+            &mut md,
+            "Success = exact robustness at t = 0 > 0 of the task's formula for one of the first K candidates (nested prefixes); mean +- sample std over seeds, in %.",
+        );
         push(&mut md, "");
         let strict = self.strict.as_ref();
         let strict_name = match s.domain {
@@ -192,7 +221,10 @@ impl Summary {
             vtla::episode::Domain::Antmaze => "formula on the executed rollout",
         };
         if strict.is_some() {
-            push(&mut md, &format!("| K | Success@K (formula, as the paper) | strict ({strict_name}) |"));
+            push(
+                &mut md,
+                &format!("| K | Success@K (formula, as the paper) | strict ({strict_name}) |"),
+            );
             push(&mut md, "| --- | --- | --- |");
         } else {
             push(&mut md, "| K | Success@K (formula, as the paper) |");
@@ -214,7 +246,10 @@ impl Summary {
             for (f, by_k) in &self.per_family {
                 if let Some(r) = by_k.get(kmax) {
                     let n = self.family_tasks.get(f).copied().unwrap_or(0);
-                    push(&mut md, &format!("| {f} | {n} | {:.2} +- {:.2} |", r.mean, r.std));
+                    push(
+                        &mut md,
+                        &format!("| {f} | {n} | {:.2} +- {:.2} |", r.mean, r.std),
+                    );
                 }
             }
             push(&mut md, "");
@@ -230,8 +265,16 @@ impl Summary {
                     self.sampling_s,
                     self.scoring_s,
                     100.0 * self.scoring_share,
-                    if self.scoring_share < 0.05 { ", under the 5% goal" } else { ", above the 5% goal" },
-                    if s.strict { format!(" The strict verdict adds {:.3} s.", self.strict_s) } else { String::new() }
+                    if self.scoring_share < 0.05 {
+                        ", under the 5% goal"
+                    } else {
+                        ", above the 5% goal"
+                    },
+                    if s.strict {
+                        format!(" The strict verdict adds {:.3} s.", self.strict_s)
+                    } else {
+                        String::new()
+                    }
                 ),
             );
         }
