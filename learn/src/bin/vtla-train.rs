@@ -247,13 +247,23 @@ fn run_train(a: &TrainArgs) -> Result<()> {
     if let Some(pb) = steps {
         pb.finish_and_clear();
     }
-    eprintln!(
-        "{} of {} steps, last flow loss {:.4}, checkpoint {}",
-        summary.step,
-        summary.total,
-        summary.last_flow_loss,
-        summary.checkpoint.display()
-    );
+    if summary.last_flow_loss.is_nan() {
+        // Nothing was trained by this invocation (a finished run, or --stop-after 0).
+        eprintln!(
+            "{} of {} steps, nothing left to train, checkpoint {}",
+            summary.step,
+            summary.total,
+            summary.checkpoint.display()
+        );
+    } else {
+        eprintln!(
+            "{} of {} steps, last flow loss {:.4}, checkpoint {}",
+            summary.step,
+            summary.total,
+            summary.last_flow_loss,
+            summary.checkpoint.display()
+        );
+    }
     Ok(())
 }
 

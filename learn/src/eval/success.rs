@@ -202,14 +202,16 @@ pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
     let mut good = 0usize;
     let lines: Vec<&str> = text.split_inclusive('\n').collect();
     for (i, line) in lines.iter().enumerate() {
-        let complete = line.ends_with('\n');
-        match serde_json::from_str::<TaskResult>(line.trim_end()) {
-            Ok(r) if complete => {
+        let parsed = serde_json::from_str::<TaskResult>(line.trim_end());
+        let last = i + 1 == lines.len();
+        match parsed {
+            Ok(r) if line.ends_with('\n') => {
                 results.push(r);
                 good += line.len();
             }
-            _ if i + 1 == lines.len() => {
-                // A line cut short by an interruption: drop it.
+            // A last line cut short by an interruption (no newline, or not
+            // JSON yet): drop it; the pair is evaluated again.
+            _ if last => {
                 let f = std::fs::OpenOptions::new()
                     .write(true)
                     .open(&path)
@@ -220,14 +222,12 @@ pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
             Err(e) => {
                 return Err(bad_out(out, format!("tasks.jsonl line {}: {e}", i + 1)));
             }
-            Ok(_) => unreachable_line(),
+            // Only the last line can lack its newline.
+            Ok(_) => return Err(bad_out(out, format!("tasks.jsonl line {}: no newline", i + 1))),
         }
     }
     Ok(results)
 }
-
-/// A complete line always parses above; kept out of line for clarity.
-fn unreachable_line() {}
 
 /// Reads `OUT/eval.json`.
 pub fn read_spec(out: &Path) -> Result<EvalSpec> {
