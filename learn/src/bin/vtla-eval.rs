@@ -569,7 +569,7 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
             bail!("{} has no finished task", e.display());
         }
         let s = Summary::new(&spec, &results);
-        let label = format!("{} ({})", spec.model, spec.intervention.label(spec.domain));
+        let label = spec.label();
         curves.push((label.clone(), s.curve()));
         let kmax = spec.ks.last().copied().unwrap_or(1);
         bars.push((
@@ -588,8 +588,8 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
         &out.join("families.png"),
     )?;
     md.push_str("Success@K (%), mean +- sample std over seeds:\n\n| K |");
-    for (e, s) in &summaries {
-        md.push_str(&format!(" {} ({}) |", s.spec.model, e.display()));
+    for (_, s) in &summaries {
+        md.push_str(&format!(" {} [{}] |", s.spec.label(), s.spec.model));
     }
     md.push_str("\n| --- |");
     for _ in &summaries {

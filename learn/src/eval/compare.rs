@@ -165,8 +165,7 @@ pub fn paired(
 pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
     let load = |d: &Path| -> Result<(String, Vec<TaskResult>, Vec<usize>)> {
         let spec = read_spec(d)?;
-        let label = format!("{} ({})", spec.model, spec.intervention.label(spec.domain));
-        Ok((label, read_results(d)?, spec.ks))
+        Ok((spec.label(), read_results(d)?, spec.ks))
     };
     let (la, ra, ka) = load(a)?;
     let (lb, rb, kb) = load(b)?;

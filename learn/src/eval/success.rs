@@ -86,6 +86,17 @@ pub struct EvalSpec {
 }
 
 impl EvalSpec {
+    /// A short label for figures and tables: the run directory's name (or
+    /// the model kind) and the intervention, e.g. `panda-vtla (dual)`.
+    pub fn label(&self) -> String {
+        let name = Path::new(&self.run)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .filter(|n| !n.is_empty())
+            .unwrap_or_else(|| self.model.clone());
+        format!("{name} ({})", self.intervention.label(self.domain))
+    }
+
     /// The fields a resumed evaluation must share.
     fn identity(&self) -> EvalSpec {
         EvalSpec {
@@ -223,7 +234,12 @@ pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
                 return Err(bad_out(out, format!("tasks.jsonl line {}: {e}", i + 1)));
             }
             // Only the last line can lack its newline.
-            Ok(_) => return Err(bad_out(out, format!("tasks.jsonl line {}: no newline", i + 1))),
+            Ok(_) => {
+                return Err(bad_out(
+                    out,
+                    format!("tasks.jsonl line {}: no newline", i + 1),
+                ));
+            }
         }
     }
     Ok(results)
