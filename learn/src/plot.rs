@@ -131,13 +131,15 @@ fn plot_err(out: &Path) -> impl Fn(String) -> LearnError + '_ {
     }
 }
 
+/// One curve: a label and its `(k, mean %, std %)` points.
+pub type Curve = (String, Vec<(usize, f64, f64)>);
+
+/// One matrix panel: a title, the matrix and the marked column of each row.
+pub type MatrixPanel = (String, Vec<Vec<f64>>, Vec<usize>);
+
 /// Success@K curves: one line per `(label, [(k, mean %, std %)])`, with a
 /// band of one sample std over seeds; K on a log2 axis.
-pub fn success_curves(
-    runs: &[(String, Vec<(usize, f64, f64)>)],
-    title: &str,
-    out: &Path,
-) -> Result<()> {
+pub fn success_curves(runs: &[Curve], title: &str, out: &Path) -> Result<()> {
     let err = plot_err(out);
     let root = BitMapBackend::new(out, (820, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
@@ -271,7 +273,7 @@ pub fn family_bars(runs: &[(String, Vec<(String, f64)>)], title: &str, out: &Pat
 /// labels), cells shaded by mass in [0, 1] with the value printed; `marks`
 /// outlines the graph-consistent cell of each row, per matrix.
 pub fn attention_matrices(
-    panels: &[(String, Vec<Vec<f64>>, Vec<usize>)],
+    panels: &[MatrixPanel],
     rows: &[String],
     cols: &[String],
     out: &Path,

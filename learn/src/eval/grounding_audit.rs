@@ -86,12 +86,19 @@ pub struct TaskGrounding {
     pub ap_nodes: Vec<(usize, u32)>,
 }
 
+/// Rows of vectors, `[n][d]`.
+type Rows = Vec<Vec<f64>>;
+
+/// Per AP node: its index, its object id and its attention per view
+/// (`[view][grid * grid]`).
+pub type NodeMaps = Vec<(usize, u32, Rows)>;
+
 /// Model outputs on one record, on the CPU.
 struct Forward {
     /// `[layers][H][N][L]`.
     attention: Vec<Vec<Vec<Vec<f64>>>>,
     /// `[layers]` of (`[N][d]` queries, `[L][d]` keys).
-    qk: Vec<(Vec<Vec<f64>>, Vec<Vec<f64>>)>,
+    qk: Vec<(Rows, Rows)>,
     /// `[N]` object id of each node (-1 none).
     node_object: Vec<i64>,
     /// `[W][L]` token membership.
@@ -306,19 +313,21 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
             let mut order: Vec<usize> = (0..row.len()).collect();
             order.sort_by(|&a, &b| row[b].total_cmp(&row[a]));
             top.push(order.iter().take(5).any(|&j| tokens_of(o)[j]) as u8 as f64);
-            if let Some((a, b)) = swap {
-                if (o == a || o == b) && visible.contains(&a) && visible.contains(&b) {
-                    let y = if o == a { b } else { a };
-                    let pref = |r: &[f64]| {
-                        let (mx, my) = (mass(r, tokens_of(o)), mass(r, tokens_of(y)));
-                        if mx + my > 0.0 {
-                            (mx - my) / (mx + my)
-                        } else {
-                            0.0
-                        }
-                    };
-                    shift.push(pref(row) - pref(&att_swapped[n]));
-                }
+            if let Some((a, b)) = swap
+                && (o == a || o == b)
+                && visible.contains(&a)
+                && visible.contains(&b)
+            {
+                let y = if o == a { b } else { a };
+                let pref = |r: &[f64]| {
+                    let (mx, my) = (mass(r, tokens_of(o)), mass(r, tokens_of(y)));
+                    if mx + my > 0.0 {
+                        (mx - my) / (mx + my)
+                    } else {
+                        0.0
+                    }
+                };
+                shift.push(pref(row) - pref(&att_swapped[n]));
             }
             if let Some((_, px)) = pixels.iter().find(|(id, _)| *id == o) {
                 for (v, target) in px.iter().enumerate() {
@@ -433,7 +442,7 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
 
 /// Final-layer head-averaged attention of `ep` reshaped per view,
 /// `[AP node][view][grid * grid]`, for heatmaps.
-pub fn attention_maps(g: &Generator, ep: &Episode) -> Result<Vec<(usize, u32, Vec<Vec<f64>>)>> {
+pub fn attention_maps(g: &Generator, ep: &Episode) -> Result<NodeMaps> {
     let f = forward(g, ep.clone())?;
     let grid = g.config.model.grid as usize;
     let last = f.attention.len() - 1;

@@ -23,8 +23,8 @@ mod task_set;
 
 pub use compare::{CompareError, Comparison, PairedEffect, compare, paired};
 pub use grounding_audit::{
-    HeadMetrics, LayerMetrics, MetricSummary, TaskGrounding, attention_maps, audit_task, headline,
-    js_divergence, paired as paired_grounding, summarise,
+    HeadMetrics, LayerMetrics, MetricSummary, NodeMaps, TaskGrounding, attention_maps, audit_task,
+    headline, js_divergence, paired as paired_grounding, summarise,
 };
 pub use intervention::{Intervention, ViewRenderer};
 pub use scorer::{ScoredTask, TaskScorer};
