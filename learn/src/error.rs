@@ -67,5 +67,13 @@ pub enum LearnError {
     },
 }
 
+/// The [`LearnError::Io`] of an operation on `path`, for `map_err`.
+pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> LearnError + '_ {
+    move |source| LearnError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
 /// Result with [`LearnError`].
 pub type Result<T> = std::result::Result<T, LearnError>;

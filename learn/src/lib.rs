@@ -32,3 +32,16 @@ pub use generator::{Draws, Generator, mix, with_torch_seed};
 
 /// Git revision this crate was built from (`unknown` outside a checkout).
 pub const GIT_REVISION: &str = env!("VTLA_GIT_REVISION");
+
+/// Logging of the crate's binaries: to standard error, colour only on a
+/// terminal, level from `RUST_LOG` or `default` (e.g. `"info"`).
+pub fn init_logging(default: &str) {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| default.into()),
+        )
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr)
+        .init();
+}

@@ -68,10 +68,7 @@ fn smooth(xs: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
 /// Writes a PNG of the flow loss (training, smoothed, and validation; log
 /// scale) of each `(label, run)` to `out`.
 pub fn loss_curves(runs: &[(String, Curves)], title: &str, out: &Path) -> Result<()> {
-    let err = |e: String| LearnError::Run {
-        path: out.to_owned(),
-        reason: format!("plotting: {e}"),
-    };
+    let err = plot_err(out);
     let root = BitMapBackend::new(out, (900, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let max_step = runs

@@ -124,13 +124,7 @@ struct SampleArgs {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_writer(std::io::stderr)
-        .init();
+    vtla_learn::init_logging("info");
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Sample(a)) => sample(&a),

@@ -27,7 +27,7 @@ use super::intervention::{self, Intervention, ViewRenderer};
 use super::scorer::{ScoredTask, TaskScorer};
 use super::task_set::{self, SetSizes, Task, TaskKey, TaskSet};
 use crate::data::{TensorCache, condition_input};
-use crate::error::{LearnError, Result};
+use crate::error::{LearnError, Result, io};
 use crate::train::{cache_spec, dataset_id};
 use crate::{Generator, mix};
 
@@ -184,13 +184,6 @@ pub enum Progress<'a> {
     },
     /// One pair finished.
     Finished(&'a TaskResult),
-}
-
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> LearnError + '_ {
-    move |source| LearnError::Io {
-        path: path.to_owned(),
-        source,
-    }
 }
 
 fn bad_out(out: &Path, reason: String) -> LearnError {
@@ -377,13 +370,18 @@ pub fn run_success<'r>(
     let scorer = TaskScorer::new(domain)?;
     let kmax = *ks.last().unwrap_or(&1);
     for task in &tasks {
-        for &seed in &opts.seeds {
-            if done.contains(&(task.key.clone(), seed)) {
-                continue;
-            }
+        let todo: Vec<u64> = (opts.seeds.iter().copied())
+            .filter(|&s| !done.contains(&(task.key.clone(), s)))
+            .collect();
+        if todo.is_empty() {
+            continue;
+        }
+        // Read once per task; every seed scores the same stored episode.
+        let episode = ds.record(task.key.record)?;
+        for seed in todo {
             let r = evaluate_task(
                 &g,
-                &ds,
+                &episode,
                 &scorer,
                 task,
                 seed,
@@ -443,11 +441,11 @@ pub fn model_input<'r>(
     Ok((input, ego, applied))
 }
 
-/// One (task, seed): intervene, sample, score.
+/// One (task, seed) of the stored episode `original`: intervene, sample, score.
 #[allow(clippy::too_many_arguments)]
 fn evaluate_task<'r>(
     g: &Generator,
-    ds: &Dataset,
+    original: &vtla::episode::Episode,
     scorer: &TaskScorer,
     task: &Task,
     seed: u64,
@@ -455,8 +453,7 @@ fn evaluate_task<'r>(
     kmax: usize,
     renderer: Option<&mut (dyn ViewRenderer + 'r)>,
 ) -> Result<TaskResult> {
-    let original = ds.record(task.key.record)?;
-    let (input, ego, applied) = model_input(g, &original, spec.intervention, seed, renderer)
+    let (input, ego, applied) = model_input(g, original, spec.intervention, seed, renderer)
         .map_err(|e| match e {
             LearnError::Dataset { reason, .. } => LearnError::Dataset {
                 path: PathBuf::from(&spec.data),
@@ -471,7 +468,7 @@ fn evaluate_task<'r>(
     let flat = Vec::<f32>::try_from(&x.flatten(0, -1))?;
     let per = (t * d) as usize;
     let ego_v = Vec::<f32>::try_from(&ego)?;
-    let scored = ScoredTask::new(&original, &ego_v);
+    let scored = ScoredTask::new(original, &ego_v);
     let t1 = Instant::now();
     let rhos: Vec<f64> = {
         use rayon::prelude::*;

@@ -25,7 +25,7 @@ use super::adam::Adam;
 use super::checkpoint;
 use crate::config::{ModelKind, RunConfig};
 use crate::data::{Batch, CacheSpec, Normaliser, TensorCache};
-use crate::error::{LearnError, Result};
+use crate::error::{LearnError, Result, io};
 use crate::generator::{Draws, Generator, mix};
 use crate::model::{TemporalUnet, hit_at_k};
 
@@ -199,13 +199,6 @@ fn batch_rows(
         }
     }
     out
-}
-
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> LearnError + '_ {
-    move |source| LearnError::Io {
-        path: path.to_owned(),
-        source,
-    }
 }
 
 /// Writes `config.toml`, or checks that an existing one matches.
