@@ -334,6 +334,43 @@ impl CollisionModel {
             .collect()
     }
 
+    /// The entries of [`Self::link_distances`] closer than `limit` (m), in
+    /// link order, without the queries that cannot be: a part whose bounding
+    /// sphere is `limit` or more from the obstacle's is skipped (its signed
+    /// distance, penetration included, is at least that far), which changes
+    /// neither which links are returned nor their closest points.
+    pub fn link_distances_below(
+        &self,
+        frames: &[Pose],
+        obstacle: &Obstacle,
+        limit: Real,
+    ) -> Vec<Proximity> {
+        let (op, os) = obstacle.shape();
+        let obs = os.compute_local_bounding_sphere();
+        let oc = op * Point3::from(from_parry_vec(obs.center));
+        let mut out = Vec::new();
+        for (l, sph) in self.spheres.iter().enumerate() {
+            if self.exempt[l] {
+                continue;
+            }
+            let w = self.base * frames[l];
+            let mut best: Option<Proximity> = None;
+            for (part, (c, r)) in self.parts[l].iter().zip(sph) {
+                if (w * c - oc).norm() - r - obs.radius >= limit {
+                    continue;
+                }
+                let Some(c) = contact(&(w * part.local), &part.shape, &op, &os) else {
+                    continue;
+                };
+                if best.is_none_or(|b| c.dist < b.distance) {
+                    best = Some(Proximity::from_contact(l, &c));
+                }
+            }
+            out.extend(best.filter(|p| p.distance < limit));
+        }
+        out
+    }
+
     /// Closest approach of one link to `obstacle` (`None` when the link has no
     /// geometry or is exempt); `frames` from [`Chain::fk`] (root frame).
     pub fn link_distance(

@@ -73,7 +73,7 @@ pub fn sample_record_task<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<CheckedTask, TaskError> {
     PandaTask::sample_checked(rng, cfg, skeleton, None, |task| {
-        !cfg.reject_unreachable_tasks || solver.unreachable_requirement(task).is_none()
+        !cfg.reject_unreachable_tasks || !solver.requires_unreachable(task)
     })
 }
 

@@ -22,7 +22,7 @@ use vtla::robot::{IkOptions, IkSolver, IkTarget, Obstacle, OrientationGoal, Pose
 use vtla::scene::{ObjectRole, SceneObject};
 use vtla::stl::predicate::PandaGoal;
 
-use super::solver::{DOF, PandaSolver};
+use super::solver::{CLEAR, DOF, PandaSolver};
 use super::tasks::{PandaTask, goal_predicate};
 
 /// Weight of the gripper-down term (unitless) against the reach term and
@@ -55,6 +55,18 @@ pub enum GoalAccess {
     OutOfReach,
 }
 
+/// What the gripper-down IK postures alone say about a target's goal
+/// ([`PandaSolver::first_access`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FirstAccess {
+    /// One of them touches nothing.
+    Clear,
+    /// There are none.
+    OutOfReach,
+    /// There are some, and every one touches something.
+    Touching,
+}
+
 /// A term of a posture's score with its gradient in joint space.
 type Term = (f64, [f64; DOF]);
 
@@ -63,6 +75,15 @@ fn search_key(o: &SceneObject) -> u64 {
     o.centre
         .iter()
         .fold(0u64, |h, c| h.rotate_left(21) ^ c.to_bits())
+}
+
+/// Target `o`'s goal and the generator of its posture search.
+fn search_of(o: &SceneObject) -> (PandaGoal, ChaCha8Rng) {
+    let goal = PandaGoal {
+        centre: Vector3::from(o.centre),
+        half_size: o.size,
+    };
+    (goal, ChaCha8Rng::seed_from_u64(search_key(o)))
 }
 
 impl PandaSolver {
@@ -97,17 +118,48 @@ impl PandaSolver {
     /// from generators keyed by the target's position, so the answer is a
     /// function of the scene alone.
     pub fn goal_access(&self, o: &SceneObject, objects: &[SceneObject]) -> GoalAccess {
-        if o.role == ObjectRole::Obstacle {
-            return GoalAccess::Clear;
-        }
         let obstacles = vtla::eval::panda_obstacles(objects);
+        match self.first_access(o, objects, &obstacles) {
+            FirstAccess::Clear => GoalAccess::Clear,
+            FirstAccess::OutOfReach => GoalAccess::OutOfReach,
+            FirstAccess::Touching => self.searched_access(o, &obstacles),
+        }
+    }
+
+    /// The cheap first half of [`Self::goal_access`]: the gripper-down IK
+    /// postures of `o` one at a time, stopping at the first that touches
+    /// nothing. Its answer is [`Self::goal_access`]'s whenever that is not
+    /// [`GoalAccess::Blocked`].
+    fn first_access(
+        &self,
+        o: &SceneObject,
+        objects: &[SceneObject],
+        obstacles: &[Obstacle],
+    ) -> FirstAccess {
+        if o.role == ObjectRole::Obstacle {
+            return FirstAccess::Clear;
+        }
         let seeds = self.ik_seeds(&mut ChaCha8Rng::seed_from_u64(search_key(o)));
-        let postures = self.target_postures(o, objects, 0.0, &seeds);
-        if postures.is_empty() {
-            GoalAccess::OutOfReach
-        } else if self.any_clear(&postures, &obstacles)
-            || !self.clear_postures_of(o, &obstacles).is_empty()
-        {
+        let mut clear = false;
+        let found = self.target_postures_until(o, objects, 0.0, &seeds, |q| {
+            clear = self.posture_clearance(q, obstacles) > CLEAR;
+            clear
+        });
+        if clear {
+            FirstAccess::Clear
+        } else if found.is_empty() {
+            FirstAccess::OutOfReach
+        } else {
+            FirstAccess::Touching
+        }
+    }
+
+    /// The second half of [`Self::goal_access`], for a target whose IK
+    /// postures all touch something: clear when the wider search finds a
+    /// goal posture that touches nothing.
+    fn searched_access(&self, o: &SceneObject, obstacles: &[Obstacle]) -> GoalAccess {
+        let (goal, mut rng) = search_of(o);
+        if self.clear_posture_exists(&goal, obstacles, &mut rng) {
             GoalAccess::Clear
         } else {
             GoalAccess::Blocked
@@ -119,7 +171,9 @@ impl PandaSolver {
     /// of them ([`Formula::requires_one_of`](vtla::stl::Formula::requires_one_of):
     /// no satisfying trace avoids all their goals); `None` when it does not.
     /// `Some` marks a task that no trajectory of the real arm satisfies, up
-    /// to the reach of the IK and posture searches.
+    /// to the reach of the IK and posture searches. Generation asks only
+    /// whether it is `Some`: [`Self::requires_unreachable`] answers that for
+    /// less.
     pub fn unreachable_requirement(&self, task: &PandaTask) -> Option<Vec<u32>> {
         let objects = &task.scene.objects;
         let lost: Vec<(u32, String)> = task
@@ -133,6 +187,70 @@ impl PandaSolver {
             .then(|| lost.iter().map(|(id, _)| *id).collect())
     }
 
+    /// Whether [`Self::unreachable_requirement`] is `Some`, computed lazily:
+    /// targets are examined one at a time, the cheap IK check
+    /// ([`Self::first_access`]) of every target before the wide posture
+    /// search of any, and the answer is returned as soon as it is decided.
+    /// `requires_one_of` is monotone (a formula that needs one of a set needs
+    /// one of every superset), so the answer is decided once the targets
+    /// known lost already are required (`true`), or once even the lost ones
+    /// together with every target still undecided are not (`false`). The
+    /// answer is that of the exhaustive check, target by target (each
+    /// target's access is a function of the scene alone); a test compares
+    /// the two on sampled tasks.
+    pub fn requires_unreachable(&self, task: &PandaTask) -> bool {
+        let objects = &task.scene.objects;
+        let obstacles = vtla::eval::panda_obstacles(objects);
+        let targets: Vec<(&SceneObject, String)> = task
+            .scene
+            .targets()
+            .map(|o| (o, goal_predicate(o.id)))
+            .collect();
+        // Per target: `Some(true)` lost, `Some(false)` clear, `None` undecided.
+        let mut lost: Vec<Option<bool>> = vec![None; targets.len()];
+        let decided = |lost: &[Option<bool>]| {
+            let names = |keep: fn(Option<bool>) -> bool| -> Vec<&str> {
+                targets
+                    .iter()
+                    .zip(lost)
+                    .filter(|(_, l)| keep(**l))
+                    .map(|((_, n), _)| n.as_str())
+                    .collect()
+            };
+            if task.formula.requires_one_of(&names(|l| l == Some(true))) {
+                Some(true)
+            } else if !task.formula.requires_one_of(&names(|l| l != Some(false))) {
+                Some(false)
+            } else {
+                None
+            }
+        };
+        if let Some(answer) = decided(&lost) {
+            return answer;
+        }
+        let mut touching = Vec::new();
+        for (i, (o, _)) in targets.iter().enumerate() {
+            match self.first_access(o, objects, &obstacles) {
+                FirstAccess::Clear => lost[i] = Some(false),
+                FirstAccess::OutOfReach => lost[i] = Some(true),
+                FirstAccess::Touching => {
+                    touching.push(i);
+                    continue;
+                }
+            }
+            if let Some(answer) = decided(&lost) {
+                return answer;
+            }
+        }
+        for i in touching {
+            lost[i] = Some(self.searched_access(targets[i].0, &obstacles) != GoalAccess::Clear);
+            if let Some(answer) = decided(&lost) {
+                return answer;
+            }
+        }
+        decided(&lost).unwrap_or(false)
+    }
+
     /// [`Self::clear_postures`] of target `o`'s goal, drawn from a generator
     /// of its own keyed by the target's position (itself drawn from the
     /// record's generator): the search leaves the record's later draws (the
@@ -142,25 +260,20 @@ impl PandaSolver {
         o: &SceneObject,
         obstacles: &[Obstacle],
     ) -> Vec<[f64; DOF]> {
-        let goal = PandaGoal {
-            centre: Vector3::from(o.centre),
-            half_size: o.size,
-        };
-        self.clear_postures(
-            &goal,
-            obstacles,
-            &mut ChaCha8Rng::seed_from_u64(search_key(o)),
-        )
+        let (goal, mut rng) = search_of(o);
+        self.clear_postures(&goal, obstacles, &mut rng)
     }
 
-    /// Goal postures of `goal` that touch nothing, nearest to `q0` first (at
-    /// most `REFINED`; empty when the search finds none).
-    pub(super) fn clear_postures<R: Rng + ?Sized>(
+    /// The `SAMPLES` scored goal postures of the search (IK solutions within
+    /// the joint limits, in draw order), or `None` as soon as `stop` returns
+    /// `true` for a score.
+    fn sample_postures<R: Rng + ?Sized>(
         &self,
         goal: &PandaGoal,
         obstacles: &[Obstacle],
         rng: &mut R,
-    ) -> Vec<[f64; DOF]> {
+        mut stop: impl FnMut(f64) -> bool,
+    ) -> Option<Vec<(f64, [f64; DOF])>> {
         let ik = IkSolver::new(&self.chain, IkOptions::default());
         let inv = self.base.inverse();
         let limits = self.chain.limits();
@@ -208,8 +321,25 @@ impl PandaSolver {
                 continue;
             }
             let score = Self::score(&self.posture_terms(&q, goal, obstacles, &mut frames));
+            if stop(score) {
+                return None;
+            }
             pool.push((score, q));
         }
+        Some(pool)
+    }
+
+    /// Goal postures of `goal` that touch nothing, nearest to `q0` first (at
+    /// most `REFINED`; empty when the search finds none).
+    pub(super) fn clear_postures<R: Rng + ?Sized>(
+        &self,
+        goal: &PandaGoal,
+        obstacles: &[Obstacle],
+        rng: &mut R,
+    ) -> Vec<[f64; DOF]> {
+        let Some(mut pool) = self.sample_postures(goal, obstacles, rng, |_| false) else {
+            return Vec::new();
+        };
         pool.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut out: Vec<(f64, [f64; DOF])> = pool
             .into_iter()
@@ -226,6 +356,27 @@ impl PandaSolver {
         };
         out.sort_by(|a, b| travel(&a.1).total_cmp(&travel(&b.1)));
         out.into_iter().map(|(_, q)| q).collect()
+    }
+
+    /// Whether [`Self::clear_postures`] (same arguments) is not empty,
+    /// without the whole search when it need not run: a refinement step is
+    /// kept only when the score rises, so a sampled posture that already
+    /// scores above zero is either among the refined ones (and stays above
+    /// zero) or is beaten by all of them; either way the search finds a clear
+    /// posture. Refinement stops at the first refined posture that clears.
+    pub(super) fn clear_posture_exists<R: Rng + ?Sized>(
+        &self,
+        goal: &PandaGoal,
+        obstacles: &[Obstacle],
+        rng: &mut R,
+    ) -> bool {
+        let Some(mut pool) = self.sample_postures(goal, obstacles, rng, |score| score > 0.0) else {
+            return true;
+        };
+        pool.sort_by(|a, b| b.0.total_cmp(&a.0));
+        pool.into_iter()
+            .take(REFINED)
+            .any(|(_, mut q)| self.settle(&mut q, goal, obstacles) > 0.0)
     }
 
     /// Refines goal posture `q` in place by gradient ascent on a soft
@@ -309,10 +460,7 @@ impl PandaSolver {
         for obstacle in obstacles {
             for prox in self
                 .collision
-                .link_distances(frames, obstacle)
-                .into_iter()
-                .flatten()
-                .filter(|p| p.distance < 2.0 * ENOUGH)
+                .link_distances_below(frames, obstacle, 2.0 * ENOUGH)
             {
                 let g = self.collision.distance_gradient(&self.chain, frames, &prox);
                 out.push((prox.distance, std::array::from_fn(|k| g[k])));
@@ -463,7 +611,13 @@ mod tests {
             formula: text.parse().unwrap(),
             scene: scene.clone(),
         };
-        let needs = |text: &str| solver.unreachable_requirement(&task(text));
+        // The lazy check says the same as the exhaustive one.
+        let needs = |text: &str| {
+            let t = task(text);
+            let lost = solver.unreachable_requirement(&t);
+            assert_eq!(solver.requires_unreachable(&t), lost.is_some(), "{text}");
+            lost
+        };
         assert_eq!(
             needs("F[0,64] goal_O2 & F[0,64] goal_O3 & G[0,64] !obs_O5"),
             Some(vec![2, 1])

@@ -279,7 +279,7 @@ struct Waypoints {
 
 /// A goal posture closer than this to anything (m) counts as touching it
 /// (the swept check's resolution is 1 mm).
-const CLEAR: f64 = 2e-3;
+pub(super) const CLEAR: f64 = 2e-3;
 
 /// IK seeds per waypoint: `q0` and this many minus one perturbations.
 const IK_VARIANTS: usize = 4;
@@ -763,6 +763,19 @@ impl PandaSolver {
         lift: f64,
         seeds: &[[f64; DOF]],
     ) -> Vec<[f64; DOF]> {
+        self.target_postures_until(o, objects, lift, seeds, |_| false)
+    }
+
+    /// [`Self::target_postures`] in their order, stopping after the first
+    /// for which `stop` returns `true` (the postures up to and including it).
+    pub(super) fn target_postures_until(
+        &self,
+        o: &SceneObject,
+        objects: &[SceneObject],
+        lift: f64,
+        seeds: &[[f64; DOF]],
+        mut stop: impl FnMut(&[f64; DOF]) -> bool,
+    ) -> Vec<[f64; DOF]> {
         let ik = IkSolver::new(&self.chain, IkOptions::default());
         let inv = self.base.inverse();
         let mut found: Vec<[f64; DOF]> = Vec::new();
@@ -810,6 +823,9 @@ impl PandaSolver {
                     .all(|f| (0..DOF).any(|k| (f[k] - q[k]).abs() > 0.1));
                 if distinct {
                     found.push(q);
+                    if stop(&q) {
+                        return found;
+                    }
                 }
             }
         }

@@ -504,3 +504,32 @@ fn obstacle_counts_follow_the_reference_probabilities() {
     let six = counts[6] as f64 / total as f64;
     assert!((six - 0.1).abs() < 0.004, "six obstacles in {six}");
 }
+
+/// The lazy unreachable-task check that generation runs
+/// (`requires_unreachable`) answers as the exhaustive one
+/// (`unreachable_requirement`, every target's access examined) on sampled
+/// reference tasks, among them record 1715 of seed 2718, which needs a target
+/// no posture reaches without contact.
+#[test]
+fn the_lazy_unreachable_check_agrees_with_the_exhaustive_one() {
+    let solver = PandaSolver::new().unwrap();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let reference = SceneConfig {
+        reject_unreachable_tasks: false,
+        ..SceneConfig::default()
+    };
+    let mut unreachable = 0;
+    for i in (0..240).chain([1715]) {
+        let task =
+            PandaTask::sample(&mut record_rng(2718, i), &reference, &skeleton, None).unwrap();
+        let exhaustive = solver.unreachable_requirement(&task).is_some();
+        assert_eq!(
+            solver.requires_unreachable(&task),
+            exhaustive,
+            "record {i}: {}",
+            task.text()
+        );
+        unreachable += u32::from(exhaustive);
+    }
+    assert!(unreachable >= 1);
+}
