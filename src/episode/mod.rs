@@ -39,15 +39,16 @@
 //! version 1, chunked, with a summary section); it does not read arbitrary
 //! MCAP files or the Foxglove-only topics (`/scene`, `/robot`, `/tf`, `/vtla/task`).
 
+mod dataset;
+mod decoded;
 mod error;
 pub mod format;
 mod reader;
 
+pub use dataset::{Dataset, INDEX_FILE};
+pub use decoded::{Array, Demonstration, Episode, EpisodeImage};
 pub use error::{EpisodeError, Result};
 pub use format::{
     DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, RecordMsg, split_of,
 };
-pub use reader::{
-    Array, Dataset, Demonstration, Episode, EpisodeImage, EpisodeReader, FILE_METADATA, FileInfo,
-    INDEX_FILE,
-};
+pub use reader::{EpisodeReader, FILE_METADATA, FileInfo};

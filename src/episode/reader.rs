@@ -1,23 +1,22 @@
-//! [`EpisodeReader`] (one MCAP episode file), [`Episode`] (one record) and
-//! [`Dataset`] (a directory with `index.json`).
+//! [`EpisodeReader`]: one MCAP episode file, walked through its summary
+//! (chunk indexes) into [`Episode`]s, and [`FileInfo`], its metadata.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
 
 use foxglove::Decode as _;
 use mcap::records::{ChunkIndex, Record, op};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
+use super::decoded::{Demonstration, Episode, EpisodeImage};
 use super::format::{
-    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, RecordMsg, RobustnessMsg,
-    TOPIC_DEMO, TOPIC_RECORD, TOPIC_ROBUSTNESS,
+    DemoMsg, Domain, FORMAT_VERSION, RecordMsg, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
+    TOPIC_ROBUSTNESS,
 };
 use super::{EpisodeError, Result};
 use crate::camera::CameraCalibration;
-use crate::stl::TaskGraph;
 
 /// MCAP magic bytes.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -25,170 +24,6 @@ const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 pub const FILE_METADATA: &str = "vtla.episodes";
 /// Largest record the reader accepts (guards allocations on corrupt lengths).
 const MAX_RECORD: u64 = 1 << 31;
-
-/// One demonstration of a record, decoded.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Demonstration {
-    /// Demonstration number within the record.
-    pub demo: u32,
-    /// Exact robustness at t = 0.
-    pub robustness: f64,
-    /// Named arrays (see [`DemoMsg::arrays`]).
-    pub arrays: BTreeMap<String, Array>,
-    /// Named scalars (see [`DemoMsg::scalars`]).
-    pub scalars: BTreeMap<String, f64>,
-    /// AntMaze cell route.
-    pub route: Vec<[usize; 2]>,
-}
-
-/// A dense `f64` array, row-major.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Array {
-    /// Dimensions.
-    pub shape: Vec<usize>,
-    /// Values.
-    pub data: Vec<f64>,
-}
-
-impl Array {
-    /// Rows of a 2-D array with `N` columns.
-    pub fn rows<const N: usize>(&self) -> Option<Vec<[f64; N]>> {
-        if self.shape.len() != 2 || self.shape[1] != N {
-            return None;
-        }
-        Some(
-            self.data
-                .chunks_exact(N)
-                .map(|c| {
-                    let mut r = [0.0; N];
-                    r.copy_from_slice(c);
-                    r
-                })
-                .collect(),
-        )
-    }
-}
-
-impl Demonstration {
-    fn from_msg(m: DemoMsg) -> Result<Demonstration> {
-        let mut arrays = BTreeMap::new();
-        for (name, a) in &m.arrays {
-            arrays.insert(
-                name.clone(),
-                Array {
-                    shape: a.shape.clone(),
-                    data: a.values(name)?,
-                },
-            );
-        }
-        Ok(Demonstration {
-            demo: m.demo,
-            robustness: m.robustness,
-            arrays,
-            scalars: m.scalars,
-            route: m.route,
-        })
-    }
-
-    fn rows<const N: usize>(&self, name: &str) -> Result<Vec<[f64; N]>> {
-        let a = self.arrays.get(name).ok_or_else(|| EpisodeError::Array {
-            name: name.to_owned(),
-            reason: "missing".into(),
-        })?;
-        a.rows::<N>().ok_or_else(|| EpisodeError::Array {
-            name: name.to_owned(),
-            reason: format!("shape {:?}, expected [_, {N}]", a.shape),
-        })
-    }
-
-    /// Panda: the 65 joint configurations.
-    pub fn q(&self) -> Result<Vec<[f64; 7]>> {
-        self.rows("q")
-    }
-
-    /// Panda: the 64 joint velocities.
-    pub fn u(&self) -> Result<Vec<[f64; 7]>> {
-        self.rows("u")
-    }
-
-    /// AntMaze: the 513 observations.
-    pub fn observations(&self) -> Result<Vec<[f64; 29]>> {
-        self.rows("observations")
-    }
-
-    /// AntMaze: the 512 actions.
-    pub fn actions(&self) -> Result<Vec<[f64; 8]>> {
-        self.rows("actions")
-    }
-}
-
-/// One image of a record (`foxglove.CompressedImage`, PNG).
-#[derive(Clone, Debug, PartialEq)]
-pub struct EpisodeImage {
-    /// Topic it was read from.
-    pub topic: String,
-    /// View name.
-    pub view: String,
-    /// Palette name (`unique`, `legacy`; `none` for the AntMaze map).
-    pub palette: String,
-    /// Frame id of the message.
-    pub frame_id: String,
-    /// Format (`png`).
-    pub format: String,
-    /// Encoded bytes.
-    pub png: Vec<u8>,
-}
-
-impl EpisodeImage {
-    /// Decodes the PNG into RGB pixels.
-    pub fn decode(&self, record: u64) -> Result<image::RgbImage> {
-        image::load_from_memory_with_format(&self.png, image::ImageFormat::Png)
-            .map(|i| i.to_rgb8())
-            .map_err(|e| EpisodeError::Image {
-                topic: self.topic.clone(),
-                record,
-                reason: e.to_string(),
-            })
-    }
-}
-
-/// One record read back: task, graph, images, calibrations, token indices
-/// and demonstrations.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Episode {
-    /// The file it came from.
-    pub file: PathBuf,
-    /// The record message: task text and JSON, family, formula id, split,
-    /// objects, predicates, graph, views with calibrations, token indices.
-    pub record: RecordMsg,
-    /// Demonstrations, by number.
-    pub demos: Vec<Demonstration>,
-    /// Images in topic order.
-    pub images: Vec<EpisodeImage>,
-    /// Calibrations decoded from the `foxglove.CameraCalibration` messages, by view.
-    pub calibrations: BTreeMap<String, CameraCalibration>,
-    /// Per-step exact robustness of demonstration 0.
-    pub robustness: Vec<f64>,
-}
-
-impl Episode {
-    /// Record index.
-    pub fn index(&self) -> u64 {
-        self.record.index
-    }
-
-    /// The image of `view` in `palette`, if present.
-    pub fn image(&self, view: &str, palette: &str) -> Option<&EpisodeImage> {
-        self.images
-            .iter()
-            .find(|i| i.view == view && i.palette == palette)
-    }
-
-    /// Rebuilds the task graph from the formula and the predicate table.
-    pub fn graph(&self) -> crate::stl::Result<TaskGraph> {
-        TaskGraph::new(&self.record.formula_json, &self.record.aps)
-    }
-}
 
 /// The `vtla.episodes` metadata of a file.
 #[derive(Clone, Debug, PartialEq)]
@@ -215,7 +50,7 @@ pub struct EpisodeReader {
     info: FileInfo,
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> EpisodeError + '_ {
+pub(super) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> EpisodeError + '_ {
     move |source| EpisodeError::Io {
         path: path.to_owned(),
         source,
@@ -667,133 +502,5 @@ fn calibration_from_proto(c: foxglove::messages::CameraCalibration) -> CameraCal
         K: k,
         R: r,
         P: p,
-    }
-}
-
-/// A dataset directory: `index.json` plus the episode files it names.
-///
-/// Each episode file is opened once, on first use, and then shared: random
-/// access from many threads ([`Dataset::get`]) neither reopens files nor
-/// waits on a lock.
-#[derive(Debug)]
-pub struct Dataset {
-    dir: PathBuf,
-    index: DatasetIndex,
-    /// File name -> its slot in `readers`.
-    files: BTreeMap<String, usize>,
-    readers: Vec<OnceLock<Arc<EpisodeReader>>>,
-}
-
-/// Name of the merged dataset index.
-pub const INDEX_FILE: &str = "index.json";
-
-impl Dataset {
-    /// Opens `dir` and reads `dir/index.json`.
-    pub fn open(dir: impl AsRef<Path>) -> Result<Dataset> {
-        let dir = dir.as_ref().to_owned();
-        let path = dir.join(INDEX_FILE);
-        let text = std::fs::read(&path).map_err(io_err(&path))?;
-        let index: DatasetIndex =
-            serde_json::from_slice(&text).map_err(|e| EpisodeError::Index {
-                path: path.clone(),
-                reason: e.to_string(),
-            })?;
-        if index.format_version != FORMAT_VERSION {
-            return Err(EpisodeError::Version {
-                path,
-                found: index.format_version,
-                expected: FORMAT_VERSION,
-            });
-        }
-        for e in &index.entries {
-            if e.file.contains("..") || Path::new(&e.file).is_absolute() {
-                return Err(EpisodeError::Index {
-                    path,
-                    reason: format!("file name {:?} leaves the dataset directory", e.file),
-                });
-            }
-        }
-        let mut files = BTreeMap::new();
-        for name in index
-            .files
-            .iter()
-            .chain(index.entries.iter().map(|e| &e.file))
-        {
-            let next = files.len();
-            files.entry(name.clone()).or_insert(next);
-        }
-        let readers = (0..files.len()).map(|_| OnceLock::new()).collect();
-        Ok(Dataset {
-            dir,
-            index,
-            files,
-            readers,
-        })
-    }
-
-    /// The index.
-    pub fn index(&self) -> &DatasetIndex {
-        &self.index
-    }
-
-    /// Index entries (solved records), in record order.
-    pub fn entries(&self) -> &[IndexEntry] {
-        &self.index.entries
-    }
-
-    /// Number of records with demonstrations.
-    pub fn len(&self) -> usize {
-        self.index.entries.len()
-    }
-
-    /// True when no record has a demonstration.
-    pub fn is_empty(&self) -> bool {
-        self.index.entries.is_empty()
-    }
-
-    /// Entries of one split (`train` / `val`).
-    pub fn split<'a>(&'a self, split: &'a str) -> impl Iterator<Item = &'a IndexEntry> + 'a {
-        self.index.entries.iter().filter(move |e| e.split == split)
-    }
-
-    /// The reader of one of the dataset's files, opened on first use and
-    /// shared afterwards. A file the index does not name is opened afresh.
-    pub fn reader(&self, file: &str) -> Result<Arc<EpisodeReader>> {
-        let path = self.dir.join(file);
-        let Some(slot) = self.files.get(file).and_then(|&k| self.readers.get(k)) else {
-            return Ok(Arc::new(EpisodeReader::open(&path)?));
-        };
-        if let Some(r) = slot.get() {
-            return Ok(r.clone());
-        }
-        // Two threads may both open the file the first time; one result is kept.
-        let r = Arc::new(EpisodeReader::open(&path)?);
-        Ok(slot.get_or_init(|| r).clone())
-    }
-
-    /// The `k`-th entry's episode (random access: reads only its chunks).
-    pub fn get(&self, k: usize) -> Result<Episode> {
-        let e = self
-            .index
-            .entries
-            .get(k)
-            .ok_or_else(|| EpisodeError::MissingRecord {
-                path: self.dir.clone(),
-                record: k as u64,
-            })?;
-        self.reader(&e.file)?.episode(e.record)
-    }
-
-    /// The episode of record index `record`.
-    pub fn record(&self, record: u64) -> Result<Episode> {
-        let k = self
-            .index
-            .entries
-            .binary_search_by_key(&record, |e| e.record)
-            .map_err(|_| EpisodeError::MissingRecord {
-                path: self.dir.clone(),
-                record,
-            })?;
-        self.get(k)
     }
 }

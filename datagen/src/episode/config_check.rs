@@ -5,7 +5,7 @@
 //!
 //! Every comparison is written so that NaN fails it.
 
-use super::dataset::DatasetConfig;
+use super::config::DatasetConfig;
 use super::error::{EpisodeWriteError, Result};
 use crate::antmaze::{FollowerParams, GaitParams};
 use crate::panda::{SceneConfig, SolverConfig};

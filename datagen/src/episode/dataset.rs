@@ -1,5 +1,6 @@
-//! [`DatasetConfig`] and the dataset driver: plan files, pick a shard,
-//! resume complete files, generate the rest, write sidecars, merge the index.
+//! The dataset driver, [`generate`]: plan the files, pick a shard, resume
+//! complete files, generate the rest in parallel, write each file with its
+//! sidecars, and merge the index when every file exists.
 //!
 //! Layout of a dataset directory `DIR`:
 //! - `dataset.toml`: the resolved [`DatasetConfig`] (a rerun with another
@@ -15,273 +16,23 @@
 //! - `index.json` ([`vtla::episode::DatasetIndex`]) and `summary.json`,
 //!   rebuilt (atomically replaced) whenever every file is complete.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use vtla::episode::INDEX_FILE;
-use vtla::episode::format::{DatasetIndex, Domain, FORMAT_VERSION, IndexEntry, split_of};
-use vtla::palette::Palette;
+use serde::Serialize;
+use vtla::episode::format::{Domain, FORMAT_VERSION, IndexEntry, split_of};
 
 use super::antmaze::{AntEpisodes, formula_id};
 use super::check::check_episode_file;
-use super::error::{EpisodeWriteError, Result, io};
+use super::config::*;
+use super::error::{Result, io};
+use super::index::*;
 use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
-use crate::antmaze::{self, FollowerParams, GaitParams, GenerateConfig, Maze};
-use crate::panda::{self, PandaConfig, PandaSolver, Skeleton};
-use crate::summary::{RecordTally, Summary};
-
-/// Which palettes are rendered.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PaletteChoice {
-    /// One colour per identity (default).
-    #[default]
-    Unique,
-    /// Class colours (Panda) / id mod 6 (AntMaze).
-    Legacy,
-    /// Both (images on two topics per view).
-    Both,
-}
-
-impl PaletteChoice {
-    /// The palettes, the first one drawn in the 3D scene.
-    pub fn palettes(self) -> Vec<Palette> {
-        match self {
-            PaletteChoice::Unique => vec![Palette::Unique],
-            PaletteChoice::Legacy => vec![Palette::Legacy],
-            PaletteChoice::Both => vec![Palette::Unique, Palette::Legacy],
-        }
-    }
-}
-
-/// AntMaze settings of a dataset.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AntSettings {
-    /// Rollouts per record (default: 1).
-    pub demos_per_record: usize,
-    /// The ant's gait pattern generator (`[antmaze.gait]`).
-    pub gait: GaitParams,
-    /// The waypoint follower (`[antmaze.follower]`).
-    pub follower: FollowerParams,
-}
-
-impl Default for AntSettings {
-    fn default() -> Self {
-        AntSettings {
-            demos_per_record: 1,
-            gait: GaitParams::default(),
-            follower: FollowerParams::default(),
-        }
-    }
-}
-
-/// Revision of the generators (scene and task samplers, expert solvers,
-/// renderers): bumped by every change that makes datagen write different
-/// records for the same config, so that resuming a dataset made by another
-/// revision is refused instead of mixing the two. Revision 2: the Panda
-/// solver's clear-posture search for obstructed targets. Revision 3: the
-/// Panda unreachable-task scene rule (`panda.scene.reject_unreachable_tasks`).
-/// Revision 4: everything below, in one step from revision 3:
-/// - episode format 2 (viewer-safe JSON schemas, finite plotted robustness
-///   with an `inf` flag, Panda demonstrations store `ee` and `hand_axis`);
-/// - the Panda collision geometry is the convex hulls of franka_ros'
-///   collision meshes, verification keeps 1 mm of clearance, a record keeps
-///   only demonstrations that differ by `MIN_DEMO_DIFFERENCE`, and `table_z`
-///   is no longer a setting;
-/// - Panda obstacles over the whole table, every object redrawn on its own
-///   (no scene restarts), the obstacle count never redrawn;
-/// - the Panda solver retires stalled candidates and gives up on a record
-///   whose best robustness stops rising (`panda.solver.stall_checks`, `patience`).
-pub const GENERATOR_REVISION: u32 = 4;
-
-/// The resolved configuration of a dataset (`dataset.toml`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DatasetConfig {
-    /// Episode format version (default: the current one).
-    pub format_version: u32,
-    /// Generator revision (default: the current [`GENERATOR_REVISION`]).
-    pub generator_revision: u32,
-    /// Domain (default: panda).
-    pub domain: Domain,
-    /// Records (default: 100).
-    pub records: u64,
-    /// Dataset seed (default: 0).
-    pub seed: u64,
-    /// Records per MCAP file (default: 256).
-    pub records_per_file: u64,
-    /// Palettes (default: unique).
-    pub palette: PaletteChoice,
-    /// Image side in pixels; 0 = the domain's default (128 Panda views, 64
-    /// AntMaze rasters) (default: 0; the CLI writes the resolved value).
-    pub resolution: u32,
-    /// Panda scene and solver settings.
-    pub panda: PandaConfig,
-    /// AntMaze settings.
-    pub antmaze: AntSettings,
-}
-
-impl Default for DatasetConfig {
-    fn default() -> Self {
-        DatasetConfig {
-            format_version: FORMAT_VERSION,
-            generator_revision: GENERATOR_REVISION,
-            domain: Domain::Panda,
-            records: 100,
-            seed: 0,
-            records_per_file: 256,
-            palette: PaletteChoice::Unique,
-            resolution: 0,
-            panda: PandaConfig::default(),
-            antmaze: AntSettings::default(),
-        }
-    }
-}
-
-impl DatasetConfig {
-    /// Checks the versions and the range of every number (the first value
-    /// out of range is an [`EpisodeWriteError::ConfigValue`] naming its key).
-    pub fn validate(&self) -> Result<()> {
-        let bad = |m: &str| Err(EpisodeWriteError::Config(m.to_owned()));
-        if self.format_version != FORMAT_VERSION {
-            return bad("format_version must be the current episode format version");
-        }
-        if self.generator_revision != GENERATOR_REVISION {
-            return bad(
-                "generator_revision must be the current one (a dataset made by another datagen revision cannot be extended)",
-            );
-        }
-        super::config_check::check_numbers(self)
-    }
-
-    /// The image side in pixels, the domain's default when `resolution` is 0.
-    pub fn resolution(&self) -> u32 {
-        match (self.resolution, self.domain) {
-            (0, Domain::Panda) => 128,
-            (0, Domain::Antmaze) => 64,
-            (r, _) => r,
-        }
-    }
-
-    /// Number of files.
-    pub fn files(&self) -> u64 {
-        self.records.div_ceil(self.records_per_file)
-    }
-
-    /// Records of file `k`.
-    pub fn file_records(&self, k: u64) -> std::ops::Range<u64> {
-        let a = k * self.records_per_file;
-        a..(a + self.records_per_file).min(self.records)
-    }
-
-    /// The TOML text written to `dataset.toml`.
-    pub fn to_toml(&self) -> Result<String> {
-        toml::to_string(self).map_err(|e| EpisodeWriteError::Config(e.to_string()))
-    }
-}
-
-/// File name of episode file `k`.
-pub fn file_name(k: u64) -> String {
-    format!("episodes-{k:05}.mcap")
-}
-
-fn sidecar_name(k: u64) -> String {
-    format!("episodes-{k:05}.json")
-}
-
-fn timing_name(k: u64) -> String {
-    format!("episodes-{k:05}.timing.json")
-}
-
-/// `--shard I/N`: this process makes files `k` with `k mod N == I`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Shard {
-    /// `I`, `0..N`.
-    pub index: u64,
-    /// `N`, at least 1.
-    pub count: u64,
-}
-
-impl Default for Shard {
-    fn default() -> Self {
-        Shard { index: 0, count: 1 }
-    }
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let (i, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("expected I/N, got {s:?}"))?;
-        let index: u64 = i
-            .trim()
-            .parse()
-            .map_err(|e| format!("shard index {i:?}: {e}"))?;
-        let count: u64 = n
-            .trim()
-            .parse()
-            .map_err(|e| format!("shard count {n:?}: {e}"))?;
-        if count == 0 || index >= count {
-            return Err(format!("shard {index}/{count}: need 0 <= I < N"));
-        }
-        Ok(Shard { index, count })
-    }
-}
-
-/// One record's tally in a sidecar.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TallyEntry {
-    /// Record index.
-    pub index: u64,
-    /// Family code (255 when the scene could not be sampled).
-    pub family: u8,
-    /// Verified demonstrations.
-    pub demos: u64,
-    /// Failure reason.
-    pub failure: Option<String>,
-    /// Scenes redrawn by the Panda unreachable-task rule before this record's.
-    #[serde(default)]
-    pub rejected_scenes: u64,
-}
-
-/// `episodes-NNNNN.json`: the index entries and tallies of one file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FileIndex {
-    /// Format version.
-    pub format_version: u32,
-    /// Domain.
-    pub domain: Domain,
-    /// MCAP file name.
-    pub file: String,
-    /// Records of the file (solved or not).
-    pub records: [u64; 2],
-    /// Solved records.
-    pub entries: Vec<IndexEntry>,
-    /// Every record's outcome.
-    pub tallies: Vec<TallyEntry>,
-}
-
-/// `episodes-NNNNN.timing.json`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct FileTiming {
-    /// Records in the file.
-    pub records: u64,
-    /// Wall-clock seconds generating (scenes, solver/rollouts), all threads together.
-    pub generate_s: f64,
-    /// Seconds rendering and encoding images.
-    pub render_s: f64,
-    /// Seconds building and writing messages.
-    pub write_s: f64,
-    /// Seconds each record took on its worker thread (sampling and solving),
-    /// in record order.
-    #[serde(default)]
-    pub record_s: Vec<f64>,
-}
+use crate::antmaze::{self, GenerateConfig, Maze};
+use crate::panda::{self, PandaSolver, Skeleton};
+use crate::summary::Summary;
 
 /// Progress events for the binary's bar.
 #[derive(Clone, Copy, Debug)]
@@ -313,30 +64,6 @@ pub struct RunReport {
     pub complete: bool,
     /// The summary, when complete.
     pub summary: Option<Summary>,
-}
-
-/// Checks or writes `dir/dataset.toml`.
-fn check_config(dir: &Path, cfg: &DatasetConfig) -> Result<()> {
-    let path = dir.join("dataset.toml");
-    let text = cfg.to_toml()?;
-    if path.exists() {
-        let old = std::fs::read_to_string(&path).map_err(io(&path))?;
-        if old != text {
-            let diff = old
-                .lines()
-                .zip(text.lines())
-                .find(|(a, b)| a != b)
-                .map(|(a, b)| format!("existing `{a}`, requested `{b}`"))
-                .unwrap_or_else(|| "different length".into());
-            return Err(EpisodeWriteError::ConfigMismatch { path, diff });
-        }
-        return Ok(());
-    }
-    match write_file(&path, text.as_bytes(), false) {
-        // Another shard wrote it first: it must be identical.
-        Err(EpisodeWriteError::Exists(_)) => check_config(dir, cfg),
-        r => r,
-    }
 }
 
 fn failure_name<T: Serialize>(f: &T) -> String {
@@ -603,103 +330,4 @@ impl FileRecords<'_> {
         }
         Ok(())
     }
-}
-
-fn json_bytes<T: Serialize>(v: &T) -> Result<Vec<u8>> {
-    let mut b = serde_json::to_vec_pretty(v).map_err(|e| EpisodeWriteError::Encode {
-        topic: "json file".into(),
-        reason: e.to_string(),
-    })?;
-    b.push(b'\n');
-    Ok(b)
-}
-
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
-    let bytes = std::fs::read(path).map_err(io(path))?;
-    serde_json::from_slice(&bytes)
-        .map_err(|e| EpisodeWriteError::Config(format!("{}: {e}", path.display())))
-}
-
-fn read_sidecar(dir: &Path, k: u64) -> Result<FileIndex> {
-    read_json(&dir.join(sidecar_name(k)))
-}
-
-/// Reads `dir/dataset.toml`.
-pub fn read_config(dir: &Path) -> Result<DatasetConfig> {
-    let path = dir.join("dataset.toml");
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    toml::from_str(&text).map_err(|e| EpisodeWriteError::Config(format!("{}: {e}", path.display())))
-}
-
-/// `datagen index DIR`: checks that every planned file exists and is intact
-/// ([`check_episode_file`]) and merges the sidecars into `index.json` and `summary.json` (both replaced atomically).
-pub fn build_index(dir: &Path) -> Result<Summary> {
-    let cfg = read_config(dir)?;
-    let files: Vec<u64> = (0..cfg.files()).collect();
-    let missing: Vec<String> = files
-        .iter()
-        .filter(|&&k| !dir.join(file_name(k)).exists() || !dir.join(sidecar_name(k)).exists())
-        .map(|&k| file_name(k))
-        .collect();
-    if let Some(first) = missing.first() {
-        return Err(EpisodeWriteError::Incomplete {
-            dir: dir.to_owned(),
-            missing: missing.len(),
-            files: files.len(),
-            first: first.clone(),
-        });
-    }
-    for &k in &files {
-        check_episode_file(&dir.join(file_name(k)))?;
-    }
-    let mut entries = Vec::new();
-    let mut tallies = Vec::new();
-    let mut seconds = 0.0;
-    let mut record_s = Vec::new();
-    for &k in &files {
-        let side = read_sidecar(dir, k)?;
-        entries.extend(side.entries);
-        tallies.extend(side.tallies);
-        if let Ok(t) = read_json::<FileTiming>(&dir.join(timing_name(k))) {
-            seconds += t.generate_s + t.render_s + t.write_s;
-            record_s.extend(t.record_s);
-        }
-    }
-    let index = DatasetIndex {
-        format_version: FORMAT_VERSION,
-        domain: cfg.domain,
-        records: cfg.records,
-        records_per_file: cfg.records_per_file,
-        files: files.iter().map(|&k| file_name(k)).collect(),
-        entries,
-    };
-    write_file(&dir.join(INDEX_FILE), &json_bytes(&index)?, true)?;
-    let summary = Summary::new(
-        tallies.into_iter().map(|t| RecordTally {
-            family: t.family,
-            demos: t.demos,
-            failure: t.failure,
-            rejected_scenes: t.rejected_scenes,
-        }),
-        &match cfg.domain {
-            Domain::Panda => panda::Family::ALL.map(panda::Family::name),
-            Domain::Antmaze => antmaze::Family::ALL.map(antmaze::Family::name),
-        },
-        seconds,
-    )
-    .with_record_seconds(record_s);
-    write_file(&dir.join("summary.json"), &json_bytes(&summary)?, true)?;
-    tracing::info!(
-        records = summary.records,
-        solved = summary.solved,
-        "wrote {}",
-        dir.join(INDEX_FILE).display()
-    );
-    Ok(summary)
-}
-
-/// The episode files of a dataset directory.
-pub fn episode_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let cfg = read_config(dir)?;
-    Ok((0..cfg.files()).map(|k| dir.join(file_name(k))).collect())
 }

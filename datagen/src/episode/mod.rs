@@ -17,24 +17,28 @@
 //!   zstd chunks (single-threaded, so bytes do not depend on the machine),
 //!   channels registered in a fixed order, log times from the simulation clock.
 //! - [`PandaEpisodes`], [`AntEpisodes`]: the per-domain message builders.
-//! - [`DatasetConfig`], [`Shard`], [`generate`], [`build_index`].
+//! - [`DatasetConfig`], [`Shard`] (`config.rs`), [`generate`] (the driver,
+//!   `dataset.rs`), [`build_index`] and the sidecars (`index.rs`).
 
 mod antmaze;
 mod check;
+mod config;
 mod config_check;
-pub mod dataset;
+mod dataset;
 mod error;
 mod fox;
+mod index;
 mod panda;
 mod writer;
 
 pub use crate::panda::panda_aps;
 pub use antmaze::{AntEpisodes, formula_id};
 pub use check::check_episode_file;
-pub use dataset::{
-    DatasetConfig, FileIndex, FileTiming, GENERATOR_REVISION, PaletteChoice, Progress, RunReport,
-    Shard, build_index, file_name, generate, read_config,
+pub use config::{
+    AntSettings, DatasetConfig, GENERATOR_REVISION, PaletteChoice, Shard, read_config,
 };
+pub use dataset::{Progress, RunReport, generate};
 pub use error::{EpisodeWriteError, Result};
+pub use index::{FileIndex, FileTiming, TallyEntry, build_index, file_name};
 pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes, serde_name};
 pub use writer::{CHUNK_SIZE, EpisodeWriter, EpisodeWriterBuilder, publish, write_file};

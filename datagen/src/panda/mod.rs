@@ -12,7 +12,6 @@
 
 mod acceptance;
 mod generate;
-mod posture;
 mod scene;
 mod solver;
 mod tasks;
@@ -24,9 +23,10 @@ pub use generate::{
     PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
     task_failure,
 };
-pub use posture::GoalAccess;
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
-pub use solver::{DT, Demonstration, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig};
+pub use solver::{
+    DT, Demonstration, GoalAccess, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig,
+};
 pub use tasks::{
     CheckedTask, Family, PandaTask, TaskError, goal_predicate, obstacle_predicate, panda_aps,
 };

@@ -22,8 +22,9 @@ use vtla::robot::{IkOptions, IkSolver, IkTarget, Obstacle, OrientationGoal, Pose
 use vtla::scene::{ObjectRole, SceneObject};
 use vtla::stl::predicate::PandaGoal;
 
-use super::solver::{CLEAR, DOF, PandaSolver};
-use super::tasks::{PandaTask, goal_predicate};
+use super::warm_start::CLEAR;
+use super::{DOF, PandaSolver};
+use crate::panda::tasks::{PandaTask, goal_predicate};
 
 /// Weight of the gripper-down term (unitless) against the reach term and
 /// the clearance (both in metres) in a posture's score.
@@ -482,9 +483,9 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use vtla::robot::{SweepChecker, SweepOptions};
 
-    use super::super::test_objects::{cube, sphere};
-    use super::super::{Family, PandaScene};
     use super::*;
+    use crate::panda::test_objects::{cube, sphere};
+    use crate::panda::{Family, PandaScene};
 
     /// The gripper-down IK solution from `q0` with the flange at `point`.
     fn gripper_down_ik(solver: &PandaSolver, point: Vector3<f64>) -> vtla::robot::IkSolution {
