@@ -9,9 +9,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vtla::palette::{Palette, scene_colours};
+use vtla_datagen::antmaze::Maze;
 use vtla_datagen::render::{
-    ANTMAZE_LARGE, DemoScene, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer,
-    RendererConfig, TableScene, encode_png,
+    DemoScene, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RendererConfig,
+    TableScene, encode_png,
 };
 
 fn scene() -> TableScene {
@@ -86,10 +87,7 @@ fn bench_panda(c: &mut Criterion) {
     group.bench_function("panda_view_128", |b| {
         b.iter(|| black_box(encode_png(&views[0]).map(|v| v.len())))
     });
-    let grid = match MazeGrid::parse(ANTMAZE_LARGE) {
-        Ok(g) => g,
-        Err(e) => panic!("{e}"),
-    };
+    let grid = Maze::large();
     let raster = match MazeRaster::new(grid.clone(), MazeLayout::default(), 64) {
         Ok(r) => r,
         Err(e) => panic!("{e}"),

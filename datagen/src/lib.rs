@@ -2,11 +2,12 @@
 //!
 //! Turns a seed and a record count into episodes: scene sampling, STL task
 //! sampling, expert trajectories, rendering and MCAP writing live here as
-//! submodules (filled in by later work). The `datagen` binary in `main.rs` is a
-//! thin command-line front end over this library.
+//! submodules. The `datagen` binary in `main.rs` is a thin command-line front
+//! end over this library.
 //!
-//! - [`panda`]: tabletop scenes and the four STL task families
-//!   ([`panda::PandaTask`]); the expert solver comes next.
+//! - [`panda`]: tabletop scenes, the four STL task families
+//!   ([`panda::PandaTask`]) and the verified expert solver
+//!   ([`panda::PandaSolver`]).
 //! - [`summary`]: `summary.json` of a dataset, shared by both domains.
 //! - [`antmaze`]: the AntMaze domain: maze, rapier3d ant, CPG gait, waypoint
 //!   follower, A* planner, four task families with calibrated, verified formulas.

@@ -13,8 +13,8 @@ use vtla_datagen::antmaze::{Family as AntFamily, GenerateConfig, Maze, TaskPlan,
 use vtla_datagen::episode::serde_name;
 use vtla_datagen::panda::{PandaSolver, SceneConfig, Skeleton, sample_record_task};
 use vtla_datagen::render::{
-    ContactSheet, Mark, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer,
-    RASTER_SIZE, TableScene, write_png,
+    ContactSheet, Mark, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RASTER_SIZE,
+    TableScene, write_png,
 };
 use vtla_datagen::seed::record_rng;
 
@@ -147,11 +147,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
                         )
                     }
                 };
-            let walls = (0..maze.rows())
-                .map(|r| (0..maze.cols()).map(|c| !maze.is_free((r, c))).collect())
-                .collect();
-            let raster =
-                MazeRaster::new(MazeGrid::new(walls)?, MazeLayout::default(), RASTER_SIZE)?;
+            let raster = MazeRaster::new(maze.clone(), MazeLayout::default(), RASTER_SIZE)?;
             let m = marks(raster.frame(), &objects);
             sheet.push_labelled(raster.map(), "map", m.clone());
             sheet.push_labelled(raster.targets(&objects, palette), "targets", m);

@@ -125,8 +125,8 @@ pub fn panda_line(
             line.rejected_scenes = checked.rejected_scenes;
         }
         Err(e) => {
-            let (failure, scenes) = panda::task_failure(&e);
-            line.failure = Some(failure);
+            let (failure, scenes) = panda::Failure::of_task(&e);
+            line.failure = Some(failure.key());
             line.redrawn = scenes > 0;
             line.rejected_scenes = scenes;
         }

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 
 use base64::Engine as _;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest as _, Sha256};
 
 use super::{EpisodeError, Result};
 use crate::camera::CameraCalibration;
@@ -91,6 +92,16 @@ impl Domain {
     pub fn dt(self) -> f64 {
         0.05
     }
+}
+
+/// Stable formula id of a canonical formula text: the first 16 hex digits of
+/// its SHA-256, the dataset's split key ([`split_of`]), for both domains.
+pub fn formula_id(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .take(8)
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Train/validation split of a formula id: `val` when the first 8 hex digits,

@@ -49,6 +49,7 @@ pub use dataset::{Dataset, INDEX_FILE};
 pub use decoded::{Array, Demonstration, Episode, EpisodeImage};
 pub use error::{EpisodeError, Result};
 pub use format::{
-    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, RecordMsg, split_of,
+    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, RecordMsg, formula_id,
+    split_of,
 };
 pub use reader::{EpisodeReader, FILE_METADATA, FileInfo};

@@ -90,6 +90,11 @@ impl Maze {
         self.cols
     }
 
+    /// Whether cell `(row, col)` is a wall; outside the map counts as wall.
+    pub fn is_wall(&self, row: usize, col: usize) -> bool {
+        !self.is_free((row, col))
+    }
+
     /// Whether `cell` is inside the map and free.
     pub fn is_free(&self, (r, c): Cell) -> bool {
         r < self.rows && c < self.cols && !self.walls[r * self.cols + c]

@@ -8,12 +8,12 @@ use std::time::Instant;
 
 use foxglove::messages::{FrameTransforms, SceneUpdate};
 use nalgebra::{Quaternion, Translation3, UnitQuaternion};
-use sha2::{Digest, Sha256};
 use vtla::camera::{ImageProjection, TokenGrid};
 use vtla::episode::format::{
     DemoMsg, Domain, FORMAT_VERSION, NdArray, RecordMsg, TOPIC_DEMO, TOPIC_RECORD, TOPIC_ROBOT,
     TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME, image_topic, split_of,
 };
+use vtla::episode::formula_id;
 use vtla::eval::antmaze_signals;
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::Pose;
@@ -39,15 +39,6 @@ fn capsule(e: &mut foxglove::messages::SceneEntity, p: [f64; 3], col: foxglove::
         .push(fox::cylinder(fox::pose(&mid), 0.08, len, col));
     e.spheres.push(fox::sphere(fox::at([0.0; 3]), 0.08, col));
     e.spheres.push(fox::sphere(fox::at(p), 0.08, col));
-}
-
-/// Formula id of a formula text: first 16 hex digits of its SHA-256 (as Panda).
-pub fn formula_id(text: &str) -> String {
-    Sha256::digest(text.as_bytes())
-        .iter()
-        .take(8)
-        .map(|b| format!("{b:02x}"))
-        .collect()
 }
 
 /// The AntMaze episode builder.

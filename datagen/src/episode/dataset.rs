@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use vtla::episode::format::{Domain, FORMAT_VERSION, IndexEntry, split_of};
 
-use super::antmaze::{AntEpisodes, formula_id};
+use super::antmaze::AntEpisodes;
 use super::check::check_episode_file;
 use super::config::*;
 use super::error::{Result, io};
@@ -33,6 +33,7 @@ use super::writer::{EpisodeWriter, write_file};
 use crate::antmaze::{self, GenerateConfig, Maze};
 use crate::panda::{self, PandaSolver, Skeleton};
 use crate::summary::Summary;
+use vtla::episode::formula_id;
 
 /// Progress events for the binary's bar.
 #[derive(Clone, Copy, Debug)]
@@ -152,7 +153,7 @@ pub fn generate(
                         index: o.index,
                         family: o.family.map_or(u8::MAX, panda::Family::code),
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
-                        failure: o.failure.clone(),
+                        failure: o.failure.as_ref().map(panda::Failure::key),
                         rejected_scenes: u64::from(o.rejected_scenes),
                     },
                     |o| o.record.as_ref(),

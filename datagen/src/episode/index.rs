@@ -164,4 +164,3 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
     );
     Ok(summary)
 }
-

@@ -32,7 +32,7 @@ mod panda;
 mod writer;
 
 pub use crate::panda::panda_aps;
-pub use antmaze::{AntEpisodes, formula_id};
+pub use antmaze::AntEpisodes;
 pub use check::check_episode_file;
 pub use config::{
     AntSettings, DatasetConfig, GENERATOR_REVISION, PaletteChoice, Shard, read_config,

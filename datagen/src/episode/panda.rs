@@ -13,16 +13,16 @@ use vtla::episode::format::{
     TOPIC_SCENE, TOPIC_TF, TokenMsg, ViewMsg, WORLD_FRAME, calibration_topic, camera_frame,
     image_topic, split_of,
 };
+use vtla::eval::PandaScorer;
 use vtla::palette::{Palette, scene_colours};
 use vtla::robot::{Chain, PANDA_Q0, Pose, Robot, panda_base};
 use vtla::scene::{ObjectRole, Shape};
 use vtla::stl::TaskGraph;
-use vtla::stl::predicate::{PandaGoal, panda_obstacle};
 
 use super::error::Result;
 use super::fox;
 use super::writer::EpisodeWriter;
-use crate::panda::{PandaRecord, goal_predicate, obstacle_predicate, panda_aps};
+use crate::panda::{PandaRecord, panda_aps};
 use crate::render::{
     PandaRenderer, TABLE_TOP_Z, TABLE_X, TABLE_Y, encode_png, episode_panda_renderer,
     panda_record_views,
@@ -45,6 +45,8 @@ pub struct StageTimes {
 /// The Panda episode builder: renderer, kinematics and robot geometry, made once.
 pub struct PandaEpisodes {
     renderer: PandaRenderer,
+    /// The core scorer: the stored per-step predicate values and robustness.
+    scorer: PandaScorer,
     robot: Robot,
     chain: Chain,
     link7: usize,
@@ -72,6 +74,7 @@ impl PandaEpisodes {
         let robot = Robot::panda()?;
         let chain = robot.panda_arm_chain()?;
         Ok(PandaEpisodes {
+            scorer: PandaScorer::new()?,
             link7: chain.link_index("panda_link7")?,
             link8: chain.link_index("panda_link8")?,
             renderer,
@@ -117,7 +120,7 @@ impl PandaEpisodes {
 
     /// Per step of `qs`: the world-frame flange (`panda_link8` origin) and the
     /// hand axis `u = (link7 - flange) / ||link7 - flange||`, the two vectors
-    /// the predicates read ([`PandaGoal`], [`panda_obstacle`]); stored so that a
+    /// the predicates read (`vtla::stl::predicate::PandaGoal`, `panda_obstacle`); stored so that a
     /// reader re-scores a demonstration without forward kinematics.
     #[allow(clippy::type_complexity)]
     fn ee_hand_axis(&self, qs: &[[f64; 7]]) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
@@ -277,28 +280,12 @@ impl PandaEpisodes {
         let q0 = [PANDA_Q0];
         let qs: &[[f64; 7]] = rec.demos.first().map_or(&q0[..], |d| &d.q[..]);
         let mut flange_path = Vec::with_capacity(qs.len());
-        let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        // Per-step predicate values: the core scorer's, the ones evaluation reads.
+        let cols = self.scorer.signals(&panda_aps(&rec.objects), qs);
         let mut all_frames = Vec::with_capacity(qs.len());
         for q in qs {
-            let (f, l7, frames) = self.flange_link7(q)?;
+            let (f, _, frames) = self.flange_link7(q)?;
             flange_path.push([f.x, f.y, f.z]);
-            for o in &rec.objects {
-                let c = Vector3::from(o.centre);
-                let (name, h) = match o.role {
-                    ObjectRole::Obstacle => {
-                        (obstacle_predicate(o.id), panda_obstacle(&f, &c, o.size).0)
-                    }
-                    _ => (
-                        goal_predicate(o.id),
-                        PandaGoal {
-                            centre: c,
-                            half_size: o.size,
-                        }
-                        .value(&f, &l7),
-                    ),
-                };
-                cols.entry(name).or_default().push(h);
-            }
             all_frames.push(frames);
         }
 

@@ -1,19 +1,18 @@
-//! [`generate`]: Panda records in parallel, each from `record_rng(seed, i)`;
+//! [`generate_record`]: one Panda record from `record_rng(seed, i)` (the
+//! dataset driver, `crate::episode::generate`, runs them in parallel);
 //! [`sample_record_task`]: the task of a record, drawn the same way by
-//! generation and by `datagen render` (which uses the default scene config).
+//! generation, `datagen tasks` and `datagen render`; [`Failure`]: why a record
+//! has no demonstration.
 
-use std::time::Instant;
-
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use vtla::scene::SceneObject;
 use vtla::stl::Formula;
 
 use super::scene::{SceneConfig, Skeleton};
-use super::solver::{Demonstration, PandaSolver, SolverConfig};
+use super::solver::{Demonstration, PandaSolver, Rejection, SolverConfig};
 use super::tasks::{CheckedTask, Family, PandaTask, TaskError};
 use crate::seed::record_rng;
-use crate::summary::{RecordTally, Summary};
+use vtla::eval::MotionViolation;
 
 /// Panda generation settings.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -46,6 +45,58 @@ pub struct PandaRecord {
     pub demos: Vec<Demonstration>,
 }
 
+/// Why a Panda record has no demonstration (AntMaze's counterpart is
+/// [`crate::antmaze::Failure`]); [`Failure::key`] is its name in the
+/// tallies and in `summary.json`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// What the closest candidate of the last round (highest exact
+    /// robustness) still lacked: positive robustness (`unsolved_robustness`),
+    /// ...
+    UnsolvedRobustness,
+    /// ... the swept collision check (`unsolved_collision`) ...
+    UnsolvedCollision,
+    /// ... or the joint, velocity and control limits (`unsolved_limits`).
+    UnsolvedLimits,
+    /// Every placed scene broke the unreachable-task rule (`scene_rejected`).
+    SceneRejected,
+    /// No scene could be placed (`scene: ` and the reason).
+    Scene(String),
+}
+
+impl Failure {
+    /// The failure's key in the tallies and `summary.json`.
+    pub fn key(&self) -> String {
+        match self {
+            Failure::UnsolvedRobustness => "unsolved_robustness".to_owned(),
+            Failure::UnsolvedCollision => "unsolved_collision".to_owned(),
+            Failure::UnsolvedLimits => "unsolved_limits".to_owned(),
+            Failure::SceneRejected => "scene_rejected".to_owned(),
+            Failure::Scene(why) => format!("scene: {why}"),
+        }
+    }
+
+    /// The failure of a record whose closest candidate was rejected for `r`.
+    pub fn unsolved(r: &Rejection) -> Failure {
+        match r {
+            Rejection::Robustness(_) => Failure::UnsolvedRobustness,
+            Rejection::Motion(MotionViolation::Collision(_) | MotionViolation::Sweep(_)) => {
+                Failure::UnsolvedCollision
+            }
+            Rejection::Motion(_) => Failure::UnsolvedLimits,
+        }
+    }
+
+    /// The failure of a record whose task could not be drawn, and the scenes
+    /// the unreachable-task rule rejected before it gave up.
+    pub fn of_task(e: &TaskError) -> (Failure, u32) {
+        match e {
+            TaskError::Rejected { scenes } => (Failure::SceneRejected, *scenes),
+            e => (Failure::Scene(e.to_string()), 0),
+        }
+    }
+}
+
 /// A record's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PandaOutcome {
@@ -56,7 +107,7 @@ pub struct PandaOutcome {
     /// The record, if solved.
     pub record: Option<PandaRecord>,
     /// Why not.
-    pub failure: Option<String>,
+    pub failure: Option<Failure>,
     /// Scenes the unreachable-task rule redrew before this record's.
     pub rejected_scenes: u32,
 }
@@ -77,16 +128,6 @@ pub fn sample_record_task<R: rand::Rng + ?Sized>(
     })
 }
 
-/// The failure key of a record whose task could not be drawn (stable for the
-/// summary's counts, the message with its numbers goes to the log) and the
-/// scenes the unreachable-task rule rejected before it gave up.
-pub fn task_failure(e: &TaskError) -> (String, u32) {
-    match e {
-        TaskError::Rejected { scenes } => ("scene_rejected".to_owned(), *scenes),
-        e => (format!("scene: {e}"), 0),
-    }
-}
-
 /// Makes record `index`.
 pub fn generate_record(
     solver: &PandaSolver,
@@ -100,7 +141,7 @@ pub fn generate_record(
         Ok(t) => (t.task, t.rejected_scenes),
         Err(e) => {
             tracing::debug!(index, error = %e, "no task");
-            let (failure, rejected_scenes) = task_failure(&e);
+            let (failure, rejected_scenes) = Failure::of_task(&e);
             return PandaOutcome {
                 index,
                 family: None,
@@ -119,13 +160,13 @@ pub fn generate_record(
             .closest
             .as_ref()
             .and_then(|u| solver.verify(&task, u).err())
-            .map_or("robustness", |r| r.kind());
-        tracing::debug!(index, formula = %task.text(), why, "no verified demonstration");
+            .map_or(Failure::UnsolvedRobustness, |r| Failure::unsolved(&r));
+        tracing::debug!(index, formula = %task.text(), why = why.key(), "no verified demonstration");
         return PandaOutcome {
             index,
             family: Some(task.family),
             record: None,
-            failure: Some(format!("unsolved_{why}")),
+            failure: Some(why),
             rejected_scenes,
         };
     }
@@ -145,40 +186,4 @@ pub fn generate_record(
         failure: None,
         rejected_scenes,
     }
-}
-
-/// Generates records `0..records` in rayon's current pool, calling `progress`
-/// after each; outcomes are in index order whatever the thread count.
-pub fn generate(
-    cfg: &PandaConfig,
-    seed: u64,
-    records: u64,
-    progress: &(dyn Fn(bool) + Sync),
-) -> Result<(Vec<PandaOutcome>, Summary), vtla::robot::RobotError> {
-    let solver = PandaSolver::new()?;
-    let skeleton = Skeleton::panda_q0()?;
-    let t0 = Instant::now();
-    let outcomes: Vec<(PandaOutcome, f64)> = (0..records)
-        .into_par_iter()
-        .map(|i| {
-            let t = Instant::now();
-            let o = generate_record(&solver, &skeleton, cfg, seed, i);
-            progress(o.record.is_some());
-            (o, t.elapsed().as_secs_f64())
-        })
-        .collect();
-    let (outcomes, record_s): (Vec<PandaOutcome>, Vec<f64>) = outcomes.into_iter().unzip();
-    let tallies = outcomes.iter().map(|o| RecordTally {
-        family: o.family.map_or(u8::MAX, Family::code),
-        demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
-        failure: o.failure.clone(),
-        rejected_scenes: u64::from(o.rejected_scenes),
-    });
-    let summary = Summary::new(
-        tallies,
-        &Family::ALL.map(Family::name),
-        t0.elapsed().as_secs_f64(),
-    )
-    .with_record_seconds(record_s);
-    Ok((outcomes, summary))
 }

@@ -20,8 +20,7 @@ mod test_objects;
 
 pub use acceptance::{MIN_DEMO_DIFFERENCE, VERIFY_CLEARANCE, VERIFY_SWEEP};
 pub use generate::{
-    PandaConfig, PandaOutcome, PandaRecord, generate, generate_record, sample_record_task,
-    task_failure,
+    Failure, PandaConfig, PandaOutcome, PandaRecord, generate_record, sample_record_task,
 };
 pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
 pub use solver::{

@@ -32,7 +32,6 @@ use std::collections::BTreeMap;
 use rand::Rng;
 use rand::seq::IndexedRandom;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use vtla::scene::{MAX_OBJECTS, ObjectRole, SceneObject};
 use vtla::stl::{ApInfo, ApTable, ApType, Formula, TaskGraph};
 
@@ -376,8 +375,7 @@ impl PandaTask {
     /// Stable formula id: the first 16 hex digits of SHA-256 of the canonical
     /// text (the dataset is split by this id).
     pub fn formula_id(&self) -> String {
-        let digest = Sha256::digest(self.text().as_bytes());
-        digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+        vtla::episode::formula_id(&self.text())
     }
 
     /// What each predicate refers to.

@@ -18,10 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use vtla::robot::PANDA_TABLE_Z;
 use vtla::scene::{ObjectRole, SceneObject, Shape};
 
-use super::MazeGrid;
-
-/// The AntMaze "large" map (`assets/antmaze/large.txt`).
-pub const ANTMAZE_LARGE: &str = include_str!("../../../assets/antmaze/large.txt");
+use crate::antmaze::Maze;
 
 /// Mixes a dataset seed and a record index into one RNG seed (splitmix64 of
 /// `seed ^ splitmix64(record)`).
@@ -107,7 +104,7 @@ impl DemoScene {
 
     /// An AntMaze record on `grid`: 2..=5 discs of radius 1 m at distinct free
     /// cells (roles: targets, or a key-door pair and a target when >= 3).
-    pub fn antmaze(grid: &MazeGrid, seed: u64, record: u64) -> Self {
+    pub fn antmaze(grid: &Maze, seed: u64, record: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(mix(seed, record));
         let mut free: Vec<(usize, usize)> = (0..grid.rows())
             .flat_map(|r| (0..grid.cols()).map(move |c| (r, c)))
@@ -168,7 +165,7 @@ mod tests {
                 }
             }
         }
-        let grid = MazeGrid::parse(ANTMAZE_LARGE).unwrap();
+        let grid = Maze::large();
         let s = DemoScene::antmaze(&grid, 1, 2);
         assert!(s.objects.len() >= 2);
         assert_ne!(DemoScene::panda(1, 0), DemoScene::panda(1, 1));

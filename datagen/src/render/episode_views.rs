@@ -53,8 +53,8 @@ use vtla::palette::Palette;
 use vtla::scene::SceneObject;
 
 use super::{
-    MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RenderError, Result,
-    TableScene, encode_png,
+    MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RenderError, Result, TableScene,
+    encode_png,
 };
 use crate::antmaze::Maze;
 
@@ -89,11 +89,7 @@ pub fn panda_record_views(
 /// The AntMaze rasters of the episode writer: the large maze
 /// ([`Maze::large`]) at `resolution` x `resolution` pixels.
 pub fn episode_maze_raster(resolution: u32) -> Result<MazeRaster> {
-    let maze = Maze::large();
-    let walls = (0..maze.rows())
-        .map(|r| (0..maze.cols()).map(|c| !maze.is_free((r, c))).collect())
-        .collect();
-    MazeRaster::new(MazeGrid::new(walls)?, MazeLayout::default(), resolution)
+    MazeRaster::new(Maze::large(), MazeLayout::default(), resolution)
 }
 
 /// World rectangle `[x_min, x_max, y_min, y_max]` covered by the pixels of

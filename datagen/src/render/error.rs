@@ -59,9 +59,6 @@ pub enum RenderError {
     /// The robot model could not be posed.
     #[error("robot: {0}")]
     Robot(String),
-    /// A maze grid is empty or ragged.
-    #[error("maze grid must be non-empty and rectangular: {0}")]
-    BadMaze(String),
     /// A stored episode's view is not one that datagen draws (unknown name,
     /// other size, calibration or raster rectangle).
     #[error("record {record}, view {view:?}: {reason}")]

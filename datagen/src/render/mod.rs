@@ -39,9 +39,10 @@
 //! use vtla::camera::{ImageProjection, TokenGrid};
 //! use vtla::palette::{Palette, UNIQUE};
 //! use vtla::scene::{ObjectRole, SceneObject, Shape};
-//! use vtla_datagen::render::{ANTMAZE_LARGE, MazeGrid, MazeLayout, MazeRaster};
+//! use vtla_datagen::antmaze::Maze;
+//! use vtla_datagen::render::{MazeLayout, MazeRaster};
 //!
-//! let raster = MazeRaster::new(MazeGrid::parse(ANTMAZE_LARGE)?, MazeLayout::default(), 64)?;
+//! let raster = MazeRaster::new(Maze::large(), MazeLayout::default(), 64)?;
 //! // O7 on the free cell (row 1, col 1), centre (-18, 12).
 //! let o7 = SceneObject {
 //!     id: 7,
@@ -73,7 +74,7 @@ mod table_scene;
 pub use contact_sheet::{
     ContactSheet, LABEL_SCALE, LINE_HEIGHT, Mark, SHEET_GAP, draw_text, encode_png, write_png,
 };
-pub use demo::{ANTMAZE_LARGE, DemoScene, mix};
+pub use demo::{DemoScene, mix};
 pub use draw::{Detail, DrawItem, Geometry, translation};
 pub use episode_views::{
     EpisodeViews, episode_maze_raster, episode_panda_renderer, panda_record_views, raster_rect,
@@ -82,7 +83,7 @@ pub use episode_views::{
 pub use error::{RenderError, Result};
 pub use mesh::TriMesh;
 pub use panda_renderer::{PandaRenderConfig, PandaRenderer};
-pub use raster::{MazeGrid, MazeLayout, MazeRaster, RASTER_SIZE};
+pub use raster::{MazeLayout, MazeRaster, RASTER_SIZE};
 pub use renderer::{MAX_VIEWS, MeshId, Renderer, RendererConfig, clip_from_world};
 pub use robot_drawer::RobotDrawer;
 pub use table_scene::{TABLE_TOP_Z, TABLE_X, TABLE_Y, TableScene, object_item};

@@ -14,77 +14,11 @@ use vtla::camera::{ImageProjection, RasterFrame};
 use vtla::palette::{Palette, scene_colours};
 use vtla::scene::SceneObject;
 
-use super::{RenderError, Result};
+use super::Result;
+use crate::antmaze::Maze;
 
 /// Default raster side (pixels).
 pub const RASTER_SIZE: u32 = 64;
-
-/// A maze: `walls[row][col]` is true for a wall cell; row 0 is the top
-/// (largest y), matching REFERENCE section 4's map text.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct MazeGrid {
-    walls: Vec<Vec<bool>>,
-}
-
-impl MazeGrid {
-    /// A grid from rows of wall flags; must be non-empty and rectangular.
-    pub fn new(walls: Vec<Vec<bool>>) -> Result<Self> {
-        let cols = walls.first().map_or(0, Vec::len);
-        if cols == 0 || walls.iter().any(|r| r.len() != cols) {
-            return Err(RenderError::BadMaze(format!(
-                "{} rows with lengths {:?}",
-                walls.len(),
-                walls.iter().map(Vec::len).collect::<Vec<_>>()
-            )));
-        }
-        Ok(Self { walls })
-    }
-
-    /// Parses the map text format (`1` wall, `0` free, one row per line;
-    /// blank lines and surrounding whitespace ignored).
-    pub fn parse(text: &str) -> Result<Self> {
-        let mut rows = Vec::new();
-        for (n, line) in text
-            .lines()
-            .map(str::trim)
-            .filter(|l| !l.is_empty())
-            .enumerate()
-        {
-            let row = line
-                .chars()
-                .map(|c| match c {
-                    '1' => Ok(true),
-                    '0' => Ok(false),
-                    other => Err(RenderError::BadMaze(format!(
-                        "line {}: character {other:?}",
-                        n + 1
-                    ))),
-                })
-                .collect::<Result<Vec<bool>>>()?;
-            rows.push(row);
-        }
-        Self::new(rows)
-    }
-
-    /// Rows.
-    pub fn rows(&self) -> usize {
-        self.walls.len()
-    }
-
-    /// Columns.
-    pub fn cols(&self) -> usize {
-        self.walls[0].len()
-    }
-
-    /// Is cell `(row, col)` a wall? Outside the grid counts as wall.
-    pub fn is_wall(&self, row: usize, col: usize) -> bool {
-        self.walls
-            .get(row)
-            .and_then(|r| r.get(col))
-            .copied()
-            .unwrap_or(true)
-    }
-}
 
 /// Geometry of the maze in the world: square cells of `cell` metres, with
 /// cell `(row, col)` centred at `x = cell (col + 0.5) - x_half`,
@@ -104,7 +38,7 @@ impl Default for MazeLayout {
 /// The AntMaze raster renderer: a maze, its world layout and the raster frame.
 #[derive(Clone, Debug)]
 pub struct MazeRaster {
-    grid: MazeGrid,
+    grid: Maze,
     layout: MazeLayout,
     frame: RasterFrame,
 }
@@ -112,7 +46,7 @@ pub struct MazeRaster {
 impl MazeRaster {
     /// Rasters of `grid` at `size x size` pixels (default 64), the frame
     /// spanning the whole grid.
-    pub fn new(grid: MazeGrid, layout: MazeLayout, size: u32) -> Result<Self> {
+    pub fn new(grid: Maze, layout: MazeLayout, size: u32) -> Result<Self> {
         let x_half = layout.cell * grid.cols() as f64 / 2.0;
         let y_half = layout.cell * grid.rows() as f64 / 2.0;
         let frame = RasterFrame::new([-x_half, x_half], [-y_half, y_half], size, size)?;
@@ -129,7 +63,7 @@ impl MazeRaster {
     }
 
     /// The maze grid.
-    pub fn grid(&self) -> &MazeGrid {
+    pub fn grid(&self) -> &Maze {
         &self.grid
     }
 

@@ -6,12 +6,13 @@
 use std::collections::BTreeMap;
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use vtla::robot::{PANDA_Q0, Robot, panda_base};
 use vtla::scene::{ObjectRole, SceneObject, Shape};
 use vtla::stl::predicate::{PandaGoal, panda_obstacle};
 use vtla::stl::{Formula, Monitor};
 use vtla_datagen::panda::{
-    self, DT, Family, PandaConfig, PandaRecord, PandaScene, PandaSolver, PandaTask, STEPS,
+    self, DT, Family, PandaConfig, PandaRecord, PandaScene, PandaSolver, PandaTask, STEPS, Skeleton,
 };
 use vtla_datagen::seed::record_rng;
 
@@ -20,9 +21,15 @@ fn run(jobs: usize, records: u64) -> Vec<PandaRecord> {
         .num_threads(jobs)
         .build()
         .unwrap();
-    let (outcomes, summary) =
-        pool.install(|| panda::generate(&PandaConfig::default(), 5, records, &|_| {}).unwrap());
-    assert_eq!(summary.records, records);
+    let solver = PandaSolver::new().unwrap();
+    let skeleton = Skeleton::panda_q0().unwrap();
+    let cfg = PandaConfig::default();
+    let outcomes: Vec<_> = pool.install(|| {
+        (0..records)
+            .into_par_iter()
+            .map(|i| panda::generate_record(&solver, &skeleton, &cfg, 5, i))
+            .collect()
+    });
     outcomes.into_iter().filter_map(|o| o.record).collect()
 }
 

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use image::RgbImage;
 use vtla::palette::Palette;
 use vtla::scene::{ObjectRole, SceneObject, Shape};
+use vtla_datagen::antmaze::Maze;
 use vtla_datagen::render::{
-    ANTMAZE_LARGE, DemoScene, MazeGrid, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer,
-    TableScene, encode_png,
+    DemoScene, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, TableScene, encode_png,
 };
 
 fn data_dir() -> PathBuf {
@@ -131,7 +131,7 @@ fn panda_views_match_goldens() {
 
 #[test]
 fn antmaze_rasters_match_goldens() {
-    let grid = MazeGrid::parse(ANTMAZE_LARGE).unwrap();
+    let grid = Maze::large();
     let raster = MazeRaster::new(grid, MazeLayout::default(), 64).unwrap();
     check_golden("antmaze_map.png", &raster.map());
     for palette in [Palette::Unique, Palette::Legacy] {

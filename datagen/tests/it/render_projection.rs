@@ -5,8 +5,9 @@ use image::RgbImage;
 use vtla::camera::{ImageProjection, PandaView, PinholeCamera, RasterFrame, TokenGrid};
 use vtla::palette::{Palette, Rgb, UNIQUE};
 use vtla::scene::{ObjectRole, SceneObject, Shape};
+use vtla_datagen::antmaze::Maze;
 use vtla_datagen::render::{
-    ANTMAZE_LARGE, DrawItem, MazeGrid, MazeLayout, MazeRaster, Renderer, RendererConfig, TableScene,
+    DrawItem, MazeLayout, MazeRaster, Renderer, RendererConfig, TableScene,
 };
 
 const W: u32 = 128;
@@ -219,7 +220,7 @@ fn legacy_palette_shows_class_not_identity() {
 
 #[test]
 fn antmaze_target_colours_sit_on_their_cells_and_tokens() {
-    let grid = MazeGrid::parse(ANTMAZE_LARGE).unwrap();
+    let grid = Maze::large();
     let raster = MazeRaster::new(grid.clone(), MazeLayout::default(), 64).unwrap();
     // Eleven discs on the first eleven free cells, row-major.
     let free: Vec<(usize, usize)> = (0..9)
