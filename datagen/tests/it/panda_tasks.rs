@@ -475,23 +475,27 @@ fn an_obstacle_without_a_place_ends_the_obstacles_and_a_target_fails_the_scene()
 /// The obstacle count follows the reference probabilities
 /// [.2, .15, .15, .15, .15, .1, .1]: it is drawn once per record and never
 /// redrawn because a scene did not fit. Tasks with at most 5 targets (so
-/// the cap at 11 identities never binds); 60,000 records: a chi-square test
-/// (6 degrees of freedom, alpha = 0.001: 22.46) and six obstacles in
-/// 10% +- 0.4% (3.3 binomial sigma) of the records.
+/// the cap at 11 identities never binds); 200,000 records (about 196,000
+/// such tasks): a chi-square test (6 degrees of freedom, alpha = 0.001:
+/// 22.46) and six obstacles in 10% +- 0.3% (4.4 binomial sigma) of the
+/// tasks. The sample is large enough to fail the earlier sampler, which
+/// redrew the count with the scene: on the same records it gave chi-square
+/// 43.9 and six obstacles in 9.57% (this one: 5.4 and 9.95%); at 60,000
+/// records it passed both checks.
 #[test]
 fn obstacle_counts_follow_the_reference_probabilities() {
     let cfg = SceneConfig::default();
     let skeleton = Skeleton::panda_q0().unwrap();
     let p = [0.2, 0.15, 0.15, 0.15, 0.15, 0.1, 0.1];
     let mut counts = [0u64; 7];
-    for i in 0..60_000 {
+    for i in 0..200_000 {
         let t = PandaTask::sample(&mut record_rng(2718, i), &cfg, &skeleton, None).unwrap();
         if t.scene.targets().count() <= 5 {
             counts[t.scene.obstacles().count()] += 1;
         }
     }
     let total: u64 = counts.iter().sum();
-    assert!(total > 50_000, "{total}");
+    assert!(total > 190_000, "{total}");
     let chi2: f64 = counts
         .iter()
         .zip(p)
@@ -502,7 +506,7 @@ fn obstacle_counts_follow_the_reference_probabilities() {
         .sum();
     assert!(chi2 < 22.46, "chi2 {chi2}, counts {counts:?}");
     let six = counts[6] as f64 / total as f64;
-    assert!((six - 0.1).abs() < 0.004, "six obstacles in {six}");
+    assert!((six - 0.1).abs() < 0.003, "six obstacles in {six}");
 }
 
 /// The lazy unreachable-task check that generation runs
