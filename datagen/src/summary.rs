@@ -17,6 +17,38 @@ pub struct FamilyCounts {
     pub solved: u64,
 }
 
+/// What happened to the simulated rollouts of AntMaze records (all zero for
+/// Panda): every rollout run, kept or not.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RolloutCounts {
+    /// Rollouts run.
+    pub run: u64,
+    /// Rollouts rejected because the ant fell (torso below 0.3 m or
+    /// flipped; `antmaze::execute::upright`).
+    pub fell: u64,
+    /// Rollouts rejected because the ant got stuck far from the goal.
+    pub stuck: u64,
+    /// Rollouts rejected because they ended 0.35 m or more from the goal.
+    pub missed_goal: u64,
+    /// Rollouts in which some part of the ant touched a wall.
+    pub with_wall_contact: u64,
+    /// Control steps (0.05 s) with a wall contact, over all rollouts.
+    pub wall_contact_steps: u64,
+}
+
+impl RolloutCounts {
+    /// Adds `o` to these counts.
+    pub fn add(&mut self, o: &RolloutCounts) {
+        self.run += o.run;
+        self.fell += o.fell;
+        self.stuck += o.stuck;
+        self.missed_goal += o.missed_goal;
+        self.with_wall_contact += o.with_wall_contact;
+        self.wall_contact_steps += o.wall_contact_steps;
+    }
+}
+
 /// One record's result, as the summary counts it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordTally {
@@ -29,11 +61,14 @@ pub struct RecordTally {
     /// Scenes the record's sampler redrew under a rule beyond the
     /// reference's (Panda: the unreachable-task rule; 0 for AntMaze).
     pub rejected_scenes: u64,
+    /// The record's AntMaze rollouts (zero for Panda).
+    pub rollouts: RolloutCounts,
 }
 
 /// `summary.json`: `{"records", "solved", "demos", "per_family": {"0": {"name",
 /// "records", "solved"}, ...}, "failures": {reason: count}, "seconds_per_record",
-/// "median_record_seconds", "rejected_scenes"}`.
+/// "median_record_seconds", "rejected_scenes", "rollouts": {"run", "fell",
+/// "stuck", "missed_goal", "with_wall_contact", "wall_contact_steps"}}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Records generated.
@@ -63,6 +98,11 @@ pub struct Summary {
     /// `SceneConfig::reject_unreachable_tasks`; always 0 for AntMaze).
     #[serde(default)]
     pub rejected_scenes: u64,
+    /// AntMaze rollouts over all records: run, rejected for a fall, for
+    /// getting stuck or for missing the goal, and wall contacts (rollouts
+    /// with any, and control steps with one); all zero for Panda.
+    #[serde(default)]
+    pub rollouts: RolloutCounts,
 }
 
 impl Summary {
@@ -87,8 +127,10 @@ impl Summary {
         let (mut records, mut solved, mut demos) = (0, 0, 0);
         let mut failures = BTreeMap::new();
         let mut rejected_scenes = 0;
+        let mut rollouts = RolloutCounts::default();
         for t in tallies {
             records += 1;
+            rollouts.add(&t.rollouts);
             rejected_scenes += t.rejected_scenes;
             demos += t.demos;
             let e = per_family.entry(t.family.to_string()).or_default();
@@ -114,6 +156,7 @@ impl Summary {
             },
             median_record_seconds: 0.0,
             rejected_scenes,
+            rollouts,
         }
     }
 
@@ -184,6 +227,14 @@ impl Summary {
                 .map(|(k, n)| format!("{k} {n}"))
                 .collect();
             let _ = writeln!(t, "failures: {}", list.join(", "));
+        }
+        let r = &self.rollouts;
+        if r.run > 0 {
+            let _ = writeln!(
+                t,
+                "rollouts: {} run, {} fell, {} stuck, {} missed the goal, {} touched a wall ({} steps)",
+                r.run, r.fell, r.stuck, r.missed_goal, r.with_wall_contact, r.wall_contact_steps
+            );
         }
         let per = if self.records > 0 {
             seconds / self.records as f64

@@ -48,6 +48,12 @@
 //! `ant.xml`; D4RL's AntMaze copy of the model uses gear 30 instead. Physics runs
 //! in `f64` (`rapier3d-f64`, the rapier build pinned in the workspace). Ant parts do not collide with each other
 //! (`conaffinity` 0 in `ant.xml`); they collide with the floor and the walls.
+//!
+//! # Wall contact
+//! [`Ant::touched_wall`] says whether any part of the ant had an active
+//! contact with a maze wall at the end of any physics substep of the last
+//! control step (rapier's narrow phase, contact points within its default
+//! prediction distance that the solver uses); the rollout counts these steps.
 
 use rapier3d_f64::prelude::*;
 
@@ -104,6 +110,10 @@ pub struct Ant {
     /// Hinge axis in the parent's frame.
     joint_axes: [Vector; ACT_DIM],
     joints: [MultibodyJointHandle; ACT_DIM],
+    /// The maze's wall colliders.
+    walls: Vec<ColliderHandle>,
+    /// Whether the last control step touched a wall.
+    touched_wall: bool,
     time_steps: usize,
 }
 
@@ -133,14 +143,15 @@ impl Ant {
             ColliderBuilder::cuboid(100.0, 100.0, 0.5).friction(1.0),
             Some(floor),
         );
+        let mut walls = Vec::new();
         if let Some(maze) = maze {
             for (c, h) in maze.wall_boxes() {
                 let b =
                     world.insert_body(RigidBodyBuilder::fixed().translation(v3(c[0], c[1], c[2])));
-                world.insert_collider(
+                walls.push(world.insert_collider(
                     ColliderBuilder::cuboid(h[0], h[1], h[2]).friction(1.0),
                     Some(b),
-                );
+                ));
             }
         }
 
@@ -216,6 +227,8 @@ impl Ant {
             joint_bodies,
             joint_axes,
             joints: joints_arr,
+            walls,
+            touched_wall: false,
             time_steps: 0,
         };
         ant.configure_multibody(origin);
@@ -276,11 +289,28 @@ impl Ant {
             };
             torque[ACTUATOR_ORDER[i]] = GEAR * a;
         }
+        self.touched_wall = false;
         for _ in 0..SUBSTEPS {
             self.apply_torques(&torque);
             self.world.step();
+            self.touched_wall |= self.wall_contact();
         }
         self.time_steps += 1;
+    }
+
+    /// Whether some ant part is in active contact with a wall now (only the
+    /// ant is dynamic, so every pair a wall has involves the ant).
+    pub fn wall_contact(&self) -> bool {
+        self.walls.iter().any(|&w| {
+            self.world
+                .contact_pairs_with(w)
+                .any(|p| p.has_any_active_contact())
+        })
+    }
+
+    /// Whether the last [`Ant::step`] touched a wall in any of its substeps.
+    pub fn touched_wall(&self) -> bool {
+        self.touched_wall
     }
 
     fn apply_torques(&mut self, torque: &[f64; ACT_DIM]) {

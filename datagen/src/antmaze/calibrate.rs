@@ -247,6 +247,7 @@ mod tests {
             structure,
             visits: vec![],
             route: vec![],
+            blocked: vec![],
         }
     }
 

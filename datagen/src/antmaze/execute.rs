@@ -26,8 +26,8 @@
 //!
 //! [`Execution::fell_at`] is the first step at which the ant is not upright
 //! ([`upright`]: torso above [`MIN_TORSO_Z`] and its up axis above the
-//! horizontal). The generator itself has no such check: its demonstrations
-//! are kept by their robustness and final distance alone.
+//! horizontal). The generator applies the same check to every rollout
+//! ([`super::rollout`]) and rejects a rollout that falls.
 
 use super::ant::{ACT_DIM, Ant, OBS_DIM, TORSO_RADIUS};
 use super::error::{AntMazeError, Result};
@@ -146,6 +146,7 @@ pub fn follow_path(
         Follower::new(follower.clone(), path.to_vec()),
         gait,
         HORIZON,
+        false,
     );
     Ok(Execution::new(r.observations, r.actions))
 }

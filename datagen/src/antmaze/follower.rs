@@ -1,12 +1,34 @@
-//! [`Follower`]: waypoint following for the ant.
+//! [`Follower`]: waypoint following for the ant, with braking before turns
+//! and a hold at the goal.
 //!
 //! The waypoints are cell centres of a planned cell path; intermediate ones get
 //! a small uniform jitter ([`FollowerParams::jitter`]), the final one (the goal)
-//! none. The follower steers straight at the current waypoint and switches to
-//! the next one once within [`FollowerParams::switch_radius`] (0.45 m, the
-//! reference value). At the last waypoint it slows down inside
-//! [`FollowerParams::slow_radius`] and stands still inside
-//! [`FollowerParams::stop_radius`], so that the rollout ends at the goal.
+//! none. The follower steers at the current waypoint and switches to the next
+//! one once within [`FollowerParams::switch_radius`] (0.45 m, the reference
+//! value).
+//!
+//! # Control law
+//! With `p` the torso position, `v` its velocity low-passed with the time
+//! constant [`FollowerParams::velocity_filter`] (a trotting torso sways
+//! sideways at up to 2 m/s within each stride), `w` the current waypoint,
+//! `d = |w - p|` and `e = (w - p) / d`:
+//! - the speed the ant may have on reaching `w` is `v_end`: 0 at the last
+//!   waypoint; otherwise a function of the turn angle `theta` at `w` (between
+//!   the segment into `w` and the one out of it), piecewise linear from
+//!   [`FollowerParams::cruise_speed`] at 0 deg through
+//!   [`FollowerParams::corner_speed`] at 90 deg to
+//!   [`FollowerParams::reverse_speed`] at 180 deg;
+//! - the speed limit is `v_lim = min(cruise, sqrt(v_end^2 + 2 brake max(0,
+//!   d - r)))` (`r` the switch radius, or the stop radius at the last
+//!   waypoint), and at the last waypoint also `cruise d / slow_radius`;
+//! - the desired velocity `v_des = v_lim e` and the command vector `u = (v_des
+//!   + velocity_gain (v_des - v)) / cruise`: the gait is sent heading
+//!   `atan2(u)` and speed `min(|u|, 1)`, so an ant that is too fast is driven
+//!   against its motion (it brakes with its legs);
+//! - at the last waypoint, once within [`FollowerParams::stop_radius`], the
+//!   follower holds (speed 0: the gait stands with its standing gains) until
+//!   the torso drifts beyond [`FollowerParams::hold_radius`]; outside the hold
+//!   the speed is at least [`FollowerParams::min_speed`].
 
 use rand::Rng;
 
@@ -20,11 +42,27 @@ pub struct FollowerParams {
     pub switch_radius: f64,
     /// Half-width of the uniform jitter of intermediate waypoints (m) (default: 0.25).
     pub jitter: f64,
-    /// Distance to the final waypoint below which the speed command falls (m) (default: 1.0).
+    /// Top speed asked for, and the scale of the speed command (m/s) (default: 3.0).
+    pub cruise_speed: f64,
+    /// Speed allowed at a 90 degree turn (m/s) (default: 1.5).
+    pub corner_speed: f64,
+    /// Speed allowed at a reversal (180 degree turn) (m/s) (default: 0.5).
+    pub reverse_speed: f64,
+    /// Deceleration the speed limit assumes (m/s^2) (default: 3.0).
+    pub brake: f64,
+    /// Gain of the velocity error in the command (default: 1.0).
+    pub velocity_gain: f64,
+    /// Time constant of the first-order low-pass filter on the measured
+    /// velocity (s; 0 = unfiltered) (default: 0.5).
+    pub velocity_filter: f64,
+    /// Distance to the final waypoint below which the speed limit falls
+    /// linearly to 0 (m) (default: 1.0).
     pub slow_radius: f64,
-    /// Distance to the final waypoint below which the ant stands (m) (default: 0.15).
+    /// Distance to the final waypoint below which the ant holds still (m) (default: 0.15).
     pub stop_radius: f64,
-    /// Smallest speed command while moving towards the final waypoint (default: 0.3).
+    /// Distance to the final waypoint beyond which a hold is given up (m) (default: 0.3).
+    pub hold_radius: f64,
+    /// Smallest speed command towards the final waypoint outside a hold (default: 0.1).
     pub min_speed: f64,
 }
 
@@ -33,9 +71,30 @@ impl Default for FollowerParams {
         FollowerParams {
             switch_radius: 0.45,
             jitter: 0.25,
+            cruise_speed: 3.0,
+            corner_speed: 1.5,
+            reverse_speed: 0.5,
+            brake: 3.0,
+            velocity_gain: 1.0,
+            velocity_filter: 0.5,
             slow_radius: 1.0,
             stop_radius: 0.15,
-            min_speed: 0.3,
+            hold_radius: 0.3,
+            min_speed: 0.1,
+        }
+    }
+}
+
+impl FollowerParams {
+    /// The speed allowed on reaching a waypoint where the path turns by
+    /// `theta` (rad, in [0, pi]).
+    pub fn turn_speed(&self, theta: f64) -> f64 {
+        let half = std::f64::consts::FRAC_PI_2;
+        let theta = theta.abs().min(std::f64::consts::PI);
+        if theta <= half {
+            self.cruise_speed + (self.corner_speed - self.cruise_speed) * theta / half
+        } else {
+            self.corner_speed + (self.reverse_speed - self.corner_speed) * (theta - half) / half
         }
     }
 }
@@ -47,6 +106,16 @@ pub struct Follower {
     pub params: FollowerParams,
     waypoints: Vec<[f64; 2]>,
     current: usize,
+    holding: bool,
+    velocity: [f64; 2],
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+fn norm(a: [f64; 2]) -> f64 {
+    a[0].hypot(a[1])
 }
 
 impl Follower {
@@ -56,6 +125,8 @@ impl Follower {
             params,
             waypoints,
             current: 0,
+            holding: false,
+            velocity: [0.0; 2],
         }
     }
 
@@ -96,28 +167,95 @@ impl Follower {
         self.current
     }
 
-    /// Heading (rad, world frame) and speed in [0, 1] for torso position `xy`.
-    pub fn command(&mut self, xy: [f64; 2]) -> (f64, f64) {
+    /// Whether the follower holds still at the final waypoint.
+    pub fn holding(&self) -> bool {
+        self.holding
+    }
+
+    /// The turn angle (rad, in [0, pi]) of the path at waypoint `k`, with
+    /// `from` the point the segment into it starts at.
+    fn turn_at(&self, k: usize, from: [f64; 2]) -> f64 {
+        let w = self.waypoints[k];
+        let Some(&next) = self.waypoints.get(k + 1) else {
+            return std::f64::consts::PI;
+        };
+        let a = sub(w, from);
+        let b = sub(next, w);
+        let (na, nb) = (norm(a), norm(b));
+        if na < 1e-9 || nb < 1e-9 {
+            return 0.0;
+        }
+        ((a[0] * b[0] + a[1] * b[1]) / (na * nb))
+            .clamp(-1.0, 1.0)
+            .acos()
+    }
+
+    /// Heading (rad, world frame) and speed in [0, 1] for torso position `xy`
+    /// and velocity `vel` (world, m/s); the control law is in the module docs.
+    pub fn command(&mut self, xy: [f64; 2], vel: [f64; 2]) -> (f64, f64) {
         let Some(last) = self.waypoints.len().checked_sub(1) else {
             return (0.0, 0.0);
         };
+        let p = self.params.clone();
+        // v_f += a (v - v_f), a = dt / (tau + dt): the backward-Euler first-order filter
+        let dt = super::ant::CONTROL_DT;
+        let alpha = dt / (p.velocity_filter.max(0.0) + dt);
+        for k in 0..2 {
+            self.velocity[k] += alpha * (vel[k] - self.velocity[k]);
+        }
+        let vel = self.velocity;
         loop {
             let w = self.waypoints[self.current];
-            let d = ((w[0] - xy[0]).powi(2) + (w[1] - xy[1]).powi(2)).sqrt();
-            if self.current < last && d < self.params.switch_radius {
+            let d = norm(sub(w, xy));
+            if self.current < last && d < p.switch_radius {
                 self.current += 1;
                 continue;
             }
             let heading = (w[1] - xy[1]).atan2(w[0] - xy[0]);
-            if self.current < last {
-                return (heading, 1.0);
+            let final_wp = self.current == last;
+            if final_wp {
+                if d < p.stop_radius {
+                    self.holding = true;
+                } else if d > p.hold_radius {
+                    self.holding = false;
+                }
+                if self.holding {
+                    return (heading, 0.0);
+                }
             }
-            let p = &self.params;
-            let speed = if d < p.stop_radius {
-                0.0
+            let v_lim = if final_wp {
+                let brake = (2.0 * p.brake * (d - p.stop_radius).max(0.0)).sqrt();
+                brake.min(p.cruise_speed * d / p.slow_radius)
             } else {
-                (d / p.slow_radius).clamp(p.min_speed, 1.0)
+                let from = if self.current == 0 {
+                    xy
+                } else {
+                    self.waypoints[self.current - 1]
+                };
+                let v_end = p.turn_speed(self.turn_at(self.current, from));
+                (v_end * v_end + 2.0 * p.brake * (d - p.switch_radius).max(0.0)).sqrt()
+            }
+            .min(p.cruise_speed);
+            let e = if d > 1e-12 {
+                [(w[0] - xy[0]) / d, (w[1] - xy[1]) / d]
+            } else {
+                [0.0, 0.0]
             };
+            let v_des = [v_lim * e[0], v_lim * e[1]];
+            let k = p.velocity_gain;
+            let u = [
+                (v_des[0] + k * (v_des[0] - vel[0])) / p.cruise_speed,
+                (v_des[1] + k * (v_des[1] - vel[1])) / p.cruise_speed,
+            ];
+            let mut speed = norm(u).min(1.0);
+            let heading = if speed > 1e-12 {
+                u[1].atan2(u[0])
+            } else {
+                heading
+            };
+            if final_wp {
+                speed = speed.max(p.min_speed);
+            }
             return (heading, speed);
         }
     }

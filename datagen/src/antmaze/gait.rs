@@ -8,34 +8,49 @@
 //! leg `i` sweeps with amplitude `A_i = A (sqrt(2) v . t_i + c_w w)` where `v` is
 //! the commanded velocity direction in the torso frame (scaled by the speed input)
 //! and `w` the yaw-rate command. In the stance half of its cycle a foot is
-//! pressed down (ankle at `base`) while its hip sweeps backward; in the swing
-//! half the ankle lifts (towards the 30 deg limit) while the hip swings forward.
-//! A joint-space PD turns the targets into the 8 actions (clamped to [-1, 1]).
+//! pressed down while its hip sweeps backward; in the swing half the ankle
+//! lifts (towards the 30 deg limit) while the hip swings forward. The ankle
+//! profile of leg `i` runs on the shifted phase `psi_i = phi_i +
+//! ankle_phase`: `|ankle_i| = base - s (lift max(0, -sin psi_i) - push
+//! max(0, sin psi_i))` with `s` the activity (the larger of the speed and
+//! the yaw command), so stance presses the foot `push` further down.
+//! A joint-space PD turns the targets into the 8 actions (clamped to [-1, 1]);
+//! its gains blend from the walking `kp`, `kd` at full activity to the
+//! standing `stand_kp`, `stand_kd` at rest, so the ant stands firmly at a goal.
 
 use super::ant::{ACT_DIM, ACTUATOR_ORDER, ANKLE_SIGN, CONTROL_DT, LEG_SIGNS, OBS_DIM};
 
 /// Gait parameters.
 ///
-/// The defaults came from a grid search over frequency, PD gains and ankle
-/// profile that maximised the slowest of the four axis headings on open floor
-/// without the torso touching the ground. Measured with `tools/bench-antmaze`:
-/// 1.2-1.6 m/s on open floor (steps 100..400) and 1.07 m/s from standing start
-/// to stop over the 20 m straight corridor (3,1) -> (3,6) of the large maze.
+/// The defaults were found by CMA-ES (`cmaes` crate, example
+/// `antmaze_tune_gait`) in the rapier simulation: the objective is the mean
+/// speed along +x and +y over steps 40..240 on open floor from a standing
+/// start plus the time to cover the 20 m corridor (3,1) -> (3,6) and a
+/// 12-move route with 6 turns, any fall (torso not upright) counting as a
+/// failure. See the `AntMaze` section of the README for the measured speeds.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GaitParams {
-    /// Stepping frequency (Hz) (default: 1.75).
+    /// Stepping frequency (Hz) (default: 1.797).
     pub frequency: f64,
-    /// Hip sweep amplitude at full speed (rad) (default: 0.5).
+    /// Hip sweep amplitude at full speed (rad) (default: 0.477).
     pub hip_amplitude: f64,
-    /// Stance ankle angle magnitude (rad) (default: 0.7).
+    /// Stance ankle angle magnitude (rad) (default: 0.587).
     pub ankle_base: f64,
-    /// Ankle lift in swing (rad, subtracted from the base) (default: 0.3).
+    /// Ankle lift in swing (rad, subtracted from the base) (default: 0.179).
     pub ankle_lift: f64,
-    /// PD stiffness (action per rad) (default: 4.0).
+    /// Extra ankle press in stance (rad, added to the base) (default: 0.064).
+    pub ankle_push: f64,
+    /// Phase lead of the ankle profile over the hip sweep (rad) (default: -0.22).
+    pub ankle_phase: f64,
+    /// PD stiffness while walking (action per rad) (default: 0.5).
     pub kp: f64,
-    /// PD damping (action per rad/s) (default: 0.15).
+    /// PD damping while walking (action per rad/s) (default: 0.0).
     pub kd: f64,
+    /// PD stiffness at rest (action per rad) (default: 4.0).
+    pub stand_kp: f64,
+    /// PD damping at rest (action per rad/s) (default: 0.15).
+    pub stand_kd: f64,
     /// Yaw-rate command per rad of yaw error (default: 2.0).
     pub yaw_gain: f64,
     /// Weight of the yaw-rate command in the hip amplitudes (default: 0.5).
@@ -45,12 +60,16 @@ pub struct GaitParams {
 impl Default for GaitParams {
     fn default() -> Self {
         GaitParams {
-            frequency: 1.75,
-            hip_amplitude: 0.5,
-            ankle_base: 0.7,
-            ankle_lift: 0.3,
-            kp: 4.0,
-            kd: 0.15,
+            frequency: 1.797,
+            hip_amplitude: 0.477,
+            ankle_base: 0.587,
+            ankle_lift: 0.179,
+            ankle_push: 0.064,
+            ankle_phase: -0.22,
+            kp: 0.5,
+            kd: 0.0,
+            stand_kp: 4.0,
+            stand_kd: 0.15,
             yaw_gain: 2.0,
             turn_weight: 0.5,
         }
@@ -64,6 +83,7 @@ pub struct Gait {
     pub params: GaitParams,
     phase: f64,
     yaw_target: f64,
+    activity: f64,
 }
 
 /// Wraps an angle to (-pi, pi].
@@ -85,6 +105,7 @@ impl Gait {
             params,
             phase: 0.0,
             yaw_target,
+            activity: 0.0,
         }
     }
 
@@ -98,6 +119,7 @@ impl Gait {
         let (vx, vy) = (speed * rel.cos(), speed * rel.sin());
         let w = (p.yaw_gain * wrap_angle(self.yaw_target - yaw)).clamp(-1.0, 1.0);
         let activity = speed.max(w.abs()).min(1.0);
+        self.activity = activity;
         let mut q = [0.0; ACT_DIM];
         for (leg, [sx, sy]) in LEG_SIGNS.into_iter().enumerate() {
             // tangent t = z x d / |d| = (-sy, sx)/sqrt 2; sqrt 2 v.t = -sy vx + sx vy
@@ -110,21 +132,38 @@ impl Gait {
                 } else {
                     std::f64::consts::PI
                 };
-            let swing = (-phi.sin()).max(0.0);
+            let psi = phi + p.ankle_phase;
+            let swing = (-psi.sin()).max(0.0);
+            let stance = psi.sin().max(0.0);
             q[2 * leg] = amp * phi.cos();
-            q[2 * leg + 1] = ANKLE_SIGN[leg] * (p.ankle_base - activity * p.ankle_lift * swing);
+            q[2 * leg + 1] = ANKLE_SIGN[leg]
+                * (p.ankle_base - activity * (p.ankle_lift * swing - p.ankle_push * stance));
         }
         self.phase =
             (self.phase + std::f64::consts::TAU * p.frequency * CONTROL_DT) % std::f64::consts::TAU;
         q
     }
 
+    /// The PD gains `(kp, kd)` at the activity of the last [`Gait::targets`]
+    /// call: the walking gains at activity 1, the standing gains at 0,
+    /// linear in between.
+    pub fn gains(&self) -> (f64, f64) {
+        let p = &self.params;
+        let s = self.activity;
+        (
+            s * p.kp + (1.0 - s) * p.stand_kp,
+            s * p.kd + (1.0 - s) * p.stand_kd,
+        )
+    }
+
     /// PD actions ([`ACTUATOR_ORDER`], clamped to [-1, 1]) tracking `targets`
-    /// from observation `obs` (joint angles at 7..15, velocities at 21..29).
+    /// from observation `obs` (joint angles at 7..15, velocities at 21..29)
+    /// with the [`Gait::gains`] of the current activity.
     pub fn actions(&self, targets: &[f64; ACT_DIM], obs: &[f64; OBS_DIM]) -> [f64; ACT_DIM] {
+        let (kp, kd) = self.gains();
         let mut a = [0.0; ACT_DIM];
         for (i, &j) in ACTUATOR_ORDER.iter().enumerate() {
-            let u = self.params.kp * (targets[j] - obs[7 + j]) - self.params.kd * obs[21 + j];
+            let u = kp * (targets[j] - obs[7 + j]) - kd * obs[21 + j];
             a[i] = u.clamp(-1.0, 1.0);
         }
         a

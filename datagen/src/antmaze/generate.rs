@@ -3,11 +3,18 @@
 //! Record `i` of a dataset with seed `s` draws every random choice from
 //! [`record_rng`]`(s, i)`; its family is `i mod 4`. Steps: sample a
 //! [`TaskPlan`] -> waypoints (jittered cell centres) -> a 512-step [`Rollout`]
-//! -> keep it if it ends within [`GOAL_TOLERANCE`] of the goal -> calibrate the
-//! formula -> keep it if its exact robustness is > 0. Further demonstrations
-//! (`demos_per_record > 1`) re-plan the route with fresh A* modes and jitter
-//! and are verified against the same formula. [`generate`] runs records in
-//! parallel with rayon; the output does not depend on the thread count.
+//! from the start cell's centre plus uniform +-1 m ([`START_NOISE`]) in x and
+//! y -> keep it if the ant stayed upright, never got stuck and ended within
+//! [`GOAL_TOLERANCE`] of the goal -> calibrate the formula on the first kept
+//! rollout -> keep it if its exact robustness is > 0. Further rollouts (up to
+//! [`GenerateConfig::rollouts_per_record`] in all, until
+//! [`GenerateConfig::demos_per_record`] demonstrations are verified) follow a
+//! route re-planned with fresh A* modes (one that differs from the routes
+//! already tried when the modes give one), fresh jitter and a fresh start, and
+//! are verified against the same formula. Every rollout is counted in the
+//! record's [`RolloutCounts`] (falls, stuck, missed goals, wall contacts),
+//! which `summary.json` adds up. [`generate`] runs records in parallel with
+//! rayon; the output does not depend on the thread count.
 
 use std::time::Instant;
 
@@ -16,20 +23,25 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::seed::record_rng;
-use crate::summary::{RecordTally, Summary};
+use crate::summary::{RecordTally, RolloutCounts, Summary};
 
 use vtla::eval::antmaze_robustness;
+use vtla::stl::Formula;
 
 use super::calibrate::{LAST_STEP, antmaze_aps, calibrate};
 use super::follower::{Follower, FollowerParams};
 use super::gait::GaitParams;
-use super::maze::Maze;
+use super::maze::{Cell, Maze};
 use super::record::{AntRecord, Demo};
 use super::rollout::{HORIZON, Rollout};
 use super::tasks::{Family, TaskPlan};
 
 /// A rollout is kept only if it ends this close to the goal centre (m).
 pub const GOAL_TOLERANCE: f64 = 0.35;
+
+/// Half-width of the uniform start noise around the start cell's centre,
+/// in x and in y (m; REFERENCE section 4).
+pub const START_NOISE: f64 = 1.0;
 
 /// Generation settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,8 +50,10 @@ pub struct GenerateConfig {
     pub seed: u64,
     /// Number of records (default: 100).
     pub records: u64,
-    /// Rollouts tried per record; each verified one is a demo (default: 1).
+    /// Verified demonstrations wanted per record (default: 2).
     pub demos_per_record: usize,
+    /// Most rollouts run for one record (default: 4).
+    pub rollouts_per_record: usize,
     /// Gait parameters (default: [`GaitParams::default`]).
     pub gait: GaitParams,
     /// Follower parameters (default: [`FollowerParams::default`]).
@@ -51,7 +65,8 @@ impl Default for GenerateConfig {
         GenerateConfig {
             seed: 0,
             records: 100,
-            demos_per_record: 1,
+            demos_per_record: 2,
+            rollouts_per_record: 4,
             gait: GaitParams::default(),
             follower: FollowerParams::default(),
         }
@@ -64,6 +79,10 @@ impl Default for GenerateConfig {
 pub enum Failure {
     /// No plan could be sampled.
     NoPlan,
+    /// The ant fell (torso too low or flipped) during the rollout.
+    Fell,
+    /// The ant got stuck (at a wall) far from the goal.
+    Stuck,
     /// The rollout did not end within the tolerance of the goal.
     MissedGoal,
     /// The trace missed a region the formula needs.
@@ -81,11 +100,15 @@ pub struct Outcome {
     pub family: Family,
     /// The record, when at least one demonstration was verified.
     pub record: Option<AntRecord>,
-    /// Why the first rollout failed, if it did.
+    /// Why the first rollout failed, for a record without a demonstration.
     pub failure: Option<Failure>,
+    /// What happened to the record's rollouts.
+    pub rollouts: RolloutCounts,
+    /// Planned route length (cell moves) of the record's plan (0 without a plan).
+    pub route_moves: usize,
 }
 
-fn demo_of(plan: &TaskPlan, r: &Rollout, route: &[(usize, usize)], rho: f64) -> Demo {
+fn demo_of(plan: &TaskPlan, r: &Rollout, route: &[Cell], rho: f64) -> Demo {
     let goal = plan.objects_goal_xy();
     Demo {
         xy: r.xy()[..=LAST_STEP as usize].to_vec(),
@@ -97,71 +120,129 @@ fn demo_of(plan: &TaskPlan, r: &Rollout, route: &[(usize, usize)], rho: f64) -> 
     }
 }
 
+/// The start xy of a rollout from `cell`: its centre plus uniform
+/// +-[`START_NOISE`] in x and y.
+pub fn start_position(maze: &Maze, cell: Cell, rng: &mut impl Rng) -> [f64; 2] {
+    let [x, y] = maze.cell_centre(cell);
+    [
+        x + rng.random_range(-START_NOISE..=START_NOISE),
+        y + rng.random_range(-START_NOISE..=START_NOISE),
+    ]
+}
+
 fn run_route(
     maze: &Maze,
     plan: &TaskPlan,
-    route: &[(usize, usize)],
+    route: &[Cell],
     cfg: &GenerateConfig,
     rng: &mut impl Rng,
 ) -> Rollout {
     let wps = Follower::waypoints_for(maze, route, &plan.visits, cfg.follower.jitter, rng);
-    let [x, y] = maze.cell_centre(plan.start);
-    let start = [
-        x + rng.random_range(-0.5..=0.5),
-        y + rng.random_range(-0.5..=0.5),
-    ];
+    let start = start_position(maze, plan.start, rng);
     Rollout::run(
         maze,
         start,
         Follower::new(cfg.follower.clone(), wps),
         &cfg.gait,
         HORIZON,
+        true,
     )
+}
+
+/// Counts `r` into `counts` and says why it cannot be a demonstration.
+fn check_rollout(r: &Rollout, goal: [f64; 2], counts: &mut RolloutCounts) -> Option<Failure> {
+    counts.run += 1;
+    counts.wall_contact_steps += r.wall_contact_steps as u64;
+    counts.with_wall_contact += u64::from(r.wall_contact_steps > 0);
+    if r.fell_at.is_some() {
+        counts.fell += 1;
+        Some(Failure::Fell)
+    } else if r.stuck_at.is_some() {
+        counts.stuck += 1;
+        Some(Failure::Stuck)
+    } else if r.final_distance(goal) >= GOAL_TOLERANCE {
+        counts.missed_goal += 1;
+        Some(Failure::MissedGoal)
+    } else {
+        None
+    }
 }
 
 /// Generates record `index` (deterministic in `(cfg.seed, index)`).
 pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome {
     let mut rng = record_rng(cfg.seed, index);
     let family = Family::ALL[(index % 4) as usize];
-    let fail = |f| Outcome {
-        index,
-        family,
-        record: None,
-        failure: Some(f),
-    };
+    let mut counts = RolloutCounts::default();
     let Some(plan) = TaskPlan::sample(maze, family, &mut rng) else {
-        return fail(Failure::NoPlan);
+        return Outcome {
+            index,
+            family,
+            record: None,
+            failure: Some(Failure::NoPlan),
+            rollouts: counts,
+            route_moves: 0,
+        };
     };
     let goal = plan.objects_goal_xy();
-    let first = run_route(maze, &plan, &plan.route, cfg, &mut rng);
-    if first.final_distance(goal) >= GOAL_TOLERANCE {
-        tracing::debug!(index, "rollout missed the goal");
-        return fail(Failure::MissedGoal);
-    }
-    let xy = first.xy();
-    let Some(formula) = calibrate(&plan, &xy[..=LAST_STEP as usize], &mut rng) else {
-        return fail(Failure::Uncalibrated);
-    };
     let aps = antmaze_aps(&plan.objects);
-    let rho = antmaze_robustness(&formula, &aps, &xy[..=LAST_STEP as usize]);
-    if rho <= 0.0 {
-        tracing::debug!(index, rho, %formula, "calibrated formula not satisfied");
-        return fail(Failure::Unverified);
-    }
-    let mut demos = vec![demo_of(&plan, &first, &plan.route, rho)];
-    for _ in 1..cfg.demos_per_record {
-        let Some(route) = plan.reroute(maze, &mut rng) else {
-            continue;
+    let mut formula: Option<Formula> = None;
+    let mut first_failure = None;
+    let mut demos = Vec::new();
+    let mut tried: Vec<Vec<Cell>> = Vec::new();
+    for attempt in 0..cfg.rollouts_per_record.max(1) {
+        if demos.len() >= cfg.demos_per_record.max(1) {
+            break;
+        }
+        let route = if attempt == 0 {
+            plan.route.clone()
+        } else {
+            match plan.reroute(maze, &tried, &mut rng) {
+                Some(r) => r,
+                None => plan.route.clone(),
+            }
         };
         let r = run_route(maze, &plan, &route, cfg, &mut rng);
-        if r.final_distance(goal) >= GOAL_TOLERANCE {
+        tried.push(route.clone());
+        if let Some(f) = check_rollout(&r, goal, &mut counts) {
+            tracing::debug!(index, attempt, ?f, "rollout rejected");
+            first_failure.get_or_insert(f);
             continue;
         }
-        let rho = antmaze_robustness(&formula, &aps, &r.xy()[..=LAST_STEP as usize]);
-        if rho > 0.0 {
-            demos.push(demo_of(&plan, &r, &route, rho));
+        let xy = r.xy();
+        let xy = &xy[..=LAST_STEP as usize];
+        if formula.is_none() {
+            match calibrate(&plan, xy, &mut rng) {
+                Some(f) => formula = Some(f),
+                None => {
+                    first_failure.get_or_insert(Failure::Uncalibrated);
+                    continue;
+                }
+            }
         }
+        let Some(f) = formula.as_ref() else { continue };
+        let rho = antmaze_robustness(f, &aps, xy);
+        if rho <= 0.0 {
+            tracing::debug!(index, rho, %f, "calibrated formula not satisfied");
+            first_failure.get_or_insert(Failure::Unverified);
+            if demos.is_empty() {
+                // calibrate again on the next kept rollout
+                formula = None;
+            }
+            continue;
+        }
+        demos.push(demo_of(&plan, &r, &route, rho));
     }
+    let route_moves = plan.route.len().saturating_sub(1);
+    let (Some(formula), false) = (formula, demos.is_empty()) else {
+        return Outcome {
+            index,
+            family,
+            record: None,
+            failure: first_failure.or(Some(Failure::MissedGoal)),
+            rollouts: counts,
+            route_moves,
+        };
+    };
     let goal_cell = plan.goal();
     Outcome {
         index,
@@ -178,6 +259,8 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
             demos,
         }),
         failure: None,
+        rollouts: counts,
+        route_moves,
     }
 }
 
@@ -196,6 +279,7 @@ pub fn summarize(outcomes: &[Outcome], seconds: f64) -> Summary {
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
         failure: o.failure.map(failure_name),
         rejected_scenes: 0,
+        rollouts: o.rollouts,
     });
     Summary::new(tallies, &Family::ALL.map(Family::name), seconds)
 }

@@ -1,11 +1,27 @@
-//! [`Rollout`]: one closed-loop episode of the ant following waypoints.
+//! [`Rollout`]: one closed-loop episode of the ant following waypoints, with
+//! its health checks.
 //!
 //! Data flow per control step `t = 0..steps`: observation `o_t` ->
-//! [`Follower::command`] (heading, speed) -> [`Gait::control`] (8 actions
-//! `a_t`) -> [`Ant::step`] -> `o_{t+1}`. A rollout of `steps` control steps has
-//! `steps + 1` observations and `steps` actions.
+//! [`Follower::command`] (heading, speed from the torso xy and velocity) ->
+//! [`Gait::control`] (8 actions `a_t`) -> [`Ant::step`] -> `o_{t+1}`. A
+//! rollout of `steps` control steps has `steps + 1` observations and `steps`
+//! actions.
+//!
+//! Every step is checked:
+//! - upright ([`upright`]: torso above [`super::execute::MIN_TORSO_Z`] and its
+//!   up axis above the horizontal); the first step that is not is
+//!   [`Rollout::fell_at`];
+//! - stuck: the torso more than [`STUCK_GOAL_RADIUS`] from the final
+//!   waypoint and less than [`STUCK_DISTANCE`] from where it was
+//!   [`STUCK_STEPS`] steps earlier ([`Rollout::stuck_at`]);
+//! - wall contact: steps in which a part of the ant touched a wall
+//!   ([`Ant::touched_wall`]) are counted in [`Rollout::wall_contact_steps`].
+//!
+//! With `stop_early` the rollout ends at the first fall or stuck step (the
+//! generator rejects it anyway).
 
 use super::ant::{ACT_DIM, Ant, OBS_DIM};
+use super::execute::upright;
 use super::follower::Follower;
 use super::gait::{Gait, GaitParams};
 use super::maze::Maze;
@@ -13,42 +29,81 @@ use super::maze::Maze;
 /// Control steps of an AntMaze episode (REFERENCE section 4).
 pub const HORIZON: usize = 512;
 
+/// Window of the stuck check (control steps; 3 s).
+pub const STUCK_STEPS: usize = 60;
+
+/// Least torso displacement (m) over [`STUCK_STEPS`] of an ant that is not stuck.
+pub const STUCK_DISTANCE: f64 = 0.3;
+
+/// Beyond this distance (m) from the final waypoint a standing ant is stuck
+/// (closer, it is arriving or holding).
+pub const STUCK_GOAL_RADIUS: f64 = 1.0;
+
 /// The recorded episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rollout {
-    /// `steps + 1` observations (29 numbers each, layout in [`super::ant`]).
+    /// `steps + 1` observations (29 numbers each, layout in [`super::ant`];
+    /// fewer when stopped early).
     pub observations: Vec<[f64; OBS_DIM]>,
-    /// `steps` actions sent to the motors.
+    /// `steps` actions sent to the motors (fewer when stopped early).
     pub actions: Vec<[f64; ACT_DIM]>,
+    /// First observation index at which the ant was not upright.
+    pub fell_at: Option<usize>,
+    /// First observation index at which the ant was stuck.
+    pub stuck_at: Option<usize>,
+    /// Control steps in which the ant touched a wall.
+    pub wall_contact_steps: usize,
 }
 
 impl Rollout {
     /// Runs `steps` control steps of an ant standing at `start` in `maze` and
-    /// following `follower`, with the gait holding yaw 0.
+    /// following `follower`, with the gait holding yaw 0; with `stop_early`
+    /// it ends at the first fall or stuck step.
     pub fn run(
         maze: &Maze,
         start: [f64; 2],
         mut follower: Follower,
         gait: &GaitParams,
         steps: usize,
+        stop_early: bool,
     ) -> Rollout {
         let mut ant = Ant::new(Some(maze), start);
         let mut gait = Gait::new(gait.clone(), 0.0);
+        let goal = follower.waypoints().last().copied().unwrap_or(start);
         let mut observations = Vec::with_capacity(steps + 1);
         let mut actions = Vec::with_capacity(steps);
         let mut obs = ant.observation();
         observations.push(obs);
-        for _ in 0..steps {
-            let (heading, speed) = follower.command([obs[0], obs[1]]);
+        let (mut fell_at, mut stuck_at, mut wall_contact_steps) = (None, None, 0);
+        for t in 0..steps {
+            let (heading, speed) = follower.command([obs[0], obs[1]], [obs[15], obs[16]]);
             let a = gait.control(heading, speed, &obs);
             ant.step(&a);
             obs = ant.observation();
             observations.push(obs);
             actions.push(a);
+            wall_contact_steps += usize::from(ant.touched_wall());
+            if fell_at.is_none() && !upright(&obs) {
+                fell_at = Some(t + 1);
+            }
+            if stuck_at.is_none() && t + 1 >= STUCK_STEPS {
+                let past = observations[t + 1 - STUCK_STEPS];
+                let moved = (obs[0] - past[0]).hypot(obs[1] - past[1]);
+                let to_goal = (obs[0] - goal[0]).hypot(obs[1] - goal[1]);
+                if moved < STUCK_DISTANCE && to_goal > STUCK_GOAL_RADIUS {
+                    stuck_at = Some(t + 1);
+                }
+            }
+            if stop_early && (fell_at.is_some() || stuck_at.is_some()) {
+                break;
+            }
         }
         Rollout {
             observations,
             actions,
+            fell_at,
+            stuck_at,
+            wall_contact_steps,
         }
     }
 
@@ -63,5 +118,12 @@ impl Rollout {
             .last()
             .map(|o| ((o[0] - goal[0]).powi(2) + (o[1] - goal[1]).powi(2)).sqrt())
             .unwrap_or(f64::INFINITY)
+    }
+
+    /// First control step at which the torso was within `radius` of `goal`.
+    pub fn arrival(&self, goal: [f64; 2], radius: f64) -> Option<usize> {
+        self.observations
+            .iter()
+            .position(|o| (o[0] - goal[0]).hypot(o[1] - goal[1]) < radius)
     }
 }

@@ -7,36 +7,66 @@
 //! must visit). The time intervals are *not* part of a plan: they are
 //! calibrated from the executed rollout ([`super::calibrate`]).
 //!
-//! Families (REFERENCE section 4; choices where it is silent are documented here):
-//! - 0 reach: `F[ta,tb] Reach(g)`, with p = 0.5 a stay `F[ta,tb] G[0,td] Reach(g)`.
-//! - 1 and/or: root `&` or `|` (p = 0.5) with child patterns `r,r`, `r,r,r` or
-//!   `(opposite r,r), r`; each leaf `F[ta,tb]` (maybe stay) `Reach`. The ant
-//!   visits a witness set: every child of an `&`, one random child of an `|`.
+//! Families and route limits (REFERENCE section 4, route lengths in cell
+//! moves: a route of `n` cells, start included, has `n - 1` moves; choices
+//! where the reference is silent are documented here):
+//! - 0 reach: `F[ta,tb] Reach(g)`, with p = 0.5 a stay `F[ta,tb] G[0,td]
+//!   Reach(g)`; the route has fewer than 13 cells (at most
+//!   [`REACH_MAX_MOVES`] = 11 moves).
+//! - 1 and/or: the Panda family-1 patterns: root `&` or `|` (p = 0.5); child
+//!   patterns at depth 0 `r,r` / `r,r,r` / `_,r` / `_,_`, at depth 1 under `&`
+//!   `r,r`, under `|` `r,r` / `_,r` / `_,_`, at depth 2 `r,r` (`_` a child of
+//!   the opposite type, `r` a leaf `F[ta,tb]` (stay with p = 0.5) `Reach`),
+//!   so trees are up to 3 levels of operators deep (depth 0..2) with up to 8
+//!   leaves. The ant visits a witness set (every child of an `&`, one random
+//!   child of an `|`), in the drawn order; the route has at most 15 cells
+//!   ([`AND_OR_MAX_MOVES`] = 14 moves). Leaves outside the witness set lie on
+//!   distinct free cells off the route.
 //! - 2 sequential: 2-4 goals, `F[a1,b1](X1 & F[a2,b2](X2 & ... F[ak,bk] Xk))`,
-//!   visited in order `X1, ..., Xk`.
-//! - 3 key-door: `& of (!Reach(door_i) U[0,511] Reach(key_i))` for 1-2 doors on the
-//!   route (entered after their key) and 0-3 doors off the route (never entered;
-//!   their keys lie on the route), plus `F[ta,tb] Reach(goal)`.
+//!   visited in order `X1, ..., Xk`; the route has at most 12 cells
+//!   ([`SEQUENTIAL_MAX_MOVES`] = 11 moves).
+//! - 3 key-door: the goal is the end of a random walk of 4-10 steps
+//!   ([`KEY_DOOR_WALK`]) from the start (each step to a uniformly drawn free
+//!   neighbour; a walk that ends at the start is drawn again); 1-2 keys are
+//!   visited on the way (`& of (!Reach(door_i) U[0,511] Reach(key_i))`, door
+//!   `i` a route cell first entered after key `i`) plus 0-3 doors off the
+//!   route (never entered; their keys lie on the route), plus `F[ta,tb]
+//!   Reach(goal)`. The reference puts no limit on the planned path; here it
+//!   is capped at [`KEY_DOOR_MAX_MOVES`] = 14 moves, the longest of any
+//!   family, which the ant can cover in the 512-step horizon.
 //!
-//! Routes are limited to [`MAX_ROUTE_MOVES`] cell moves, which the gait covers
-//! well within the 512-step horizon (about 1 m/s, 4 m per move).
+//! Visit cells are drawn one after the other, each uniformly among the free
+//! cells whose (breadth-first) distance fits the moves left of the family's
+//! limit, keeping one move for every visit still to come; a route that the
+//! A* modes make longer than the limit is drawn again.
 
 use rand::Rng;
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use vtla::scene::{MAX_OBJECTS, ObjectRole, SceneObject, Shape};
 
-use super::astar::{SearchMode, plan};
+use super::astar::{SearchMode, distances, plan};
 use super::maze::{Cell, Maze};
 
 /// Radius of every AntMaze region (m).
 pub const REGION_RADIUS: f64 = vtla::eval::ANTMAZE_REGION_RADIUS;
 
-/// Longest route (cell moves) a plan may have.
-pub const MAX_ROUTE_MOVES: usize = 5;
+/// Longest family-0 route (cell moves): fewer than 13 cells.
+pub const REACH_MAX_MOVES: usize = 11;
+/// Longest family-1 route (cell moves): at most 15 cells.
+pub const AND_OR_MAX_MOVES: usize = 14;
+/// Longest family-2 route (cell moves): at most 12 cells.
+pub const SEQUENTIAL_MAX_MOVES: usize = 11;
+/// Longest family-3 route (cell moves; the reference has no limit).
+pub const KEY_DOOR_MAX_MOVES: usize = 14;
+/// Steps of the family-3 random walk whose end is the goal.
+pub const KEY_DOOR_WALK: std::ops::RangeInclusive<usize> = 4..=10;
 
 /// Sampling attempts before a plan is given up.
-const MAX_TRIES: usize = 200;
+const MAX_TRIES: usize = 500;
+
+/// Fresh A* mode draws tried for a route that differs from the earlier ones.
+const REROUTE_TRIES: usize = 12;
 
 /// The four task families.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -80,6 +110,16 @@ impl Family {
             Family::KeyDoor => 3,
         }
     }
+
+    /// The longest route (cell moves) a plan of this family may have.
+    pub fn max_route_moves(self) -> usize {
+        match self {
+            Family::Reach => REACH_MAX_MOVES,
+            Family::AndOr => AND_OR_MAX_MOVES,
+            Family::Sequential => SEQUENTIAL_MAX_MOVES,
+            Family::KeyDoor => KEY_DOOR_MAX_MOVES,
+        }
+    }
 }
 
 /// An and/or tree over reach leaves (indices into the plan's objects).
@@ -96,6 +136,30 @@ pub enum Node {
     And(Vec<Node>),
     /// Disjunction.
     Or(Vec<Node>),
+}
+
+impl Node {
+    /// Operator depth of the tree: 0 for a single operator over leaves, 2
+    /// for the deepest Panda pattern; `None` for a leaf.
+    pub fn depth(&self) -> Option<usize> {
+        match self {
+            Node::Leaf { .. } => None,
+            Node::And(c) | Node::Or(c) => Some(
+                c.iter()
+                    .filter_map(|n| n.depth())
+                    .max()
+                    .map_or(0, |d| d + 1),
+            ),
+        }
+    }
+
+    /// Number of leaves.
+    pub fn leaves(&self) -> usize {
+        match self {
+            Node::Leaf { .. } => 1,
+            Node::And(c) | Node::Or(c) => c.iter().map(Node::leaves).sum(),
+        }
+    }
 }
 
 /// The logical structure of a task, without time intervals.
@@ -146,6 +210,9 @@ pub struct TaskPlan {
     pub visits: Vec<Cell>,
     /// The full cell route from the start to the final goal.
     pub route: Vec<Cell>,
+    /// Cells each route segment (towards `visits[i]`) must avoid: the doors
+    /// whose keys are not visited yet (family 3; empty otherwise).
+    pub blocked: Vec<Vec<Cell>>,
 }
 
 impl TaskPlan {
@@ -164,16 +231,66 @@ impl TaskPlan {
             .unwrap_or([f64::NAN; 2])
     }
 
-    /// A new route through the same visits with freshly drawn A* modes.
-    pub fn reroute(&self, maze: &Maze, rng: &mut impl Rng) -> Option<Vec<Cell>> {
-        let r = route_through(maze, self.start, &self.visits, &[], rng)?;
-        (r.len().saturating_sub(1) <= MAX_ROUTE_MOVES + 2).then_some(r)
+    /// A new route through the same visits with freshly drawn A* modes,
+    /// within the family's limit and avoiding [`TaskPlan::blocked`]: the
+    /// first of up to 12 draws that differs from every route in `taken`,
+    /// else the last one drawn within the limit (the modes gave no other).
+    pub fn reroute(
+        &self,
+        maze: &Maze,
+        taken: &[Vec<Cell>],
+        rng: &mut impl Rng,
+    ) -> Option<Vec<Cell>> {
+        let limit = self.family.max_route_moves();
+        let mut fallback = None;
+        for _ in 0..REROUTE_TRIES {
+            let Some(r) = route_through(maze, self.start, &self.visits, &self.blocked, rng) else {
+                continue;
+            };
+            if r.len().saturating_sub(1) > limit {
+                continue;
+            }
+            if !taken.contains(&r) {
+                return Some(r);
+            }
+            fallback = Some(r);
+        }
+        fallback
     }
 
     /// Samples a plan of `family`; `None` when no valid plan was found in
-    /// 200 attempts (does not happen on the large maze).
+    /// 500 attempts (does not happen on the large maze).
     pub fn sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPlan> {
-        (0..MAX_TRIES).find_map(|_| try_sample(maze, family, rng))
+        let dist = Distances::new(maze);
+        (0..MAX_TRIES).find_map(|_| try_sample(maze, &dist, family, rng))
+    }
+}
+
+/// All-pairs breadth-first distances (moves) between the cells of a maze.
+struct Distances {
+    cols: usize,
+    cells: usize,
+    d: Vec<Option<u32>>,
+}
+
+impl Distances {
+    fn new(maze: &Maze) -> Self {
+        let cells = maze.rows() * maze.cols();
+        let mut d = vec![None; cells * cells];
+        for c in maze.free_cells() {
+            let i = c.0 * maze.cols() + c.1;
+            d[i * cells..(i + 1) * cells].copy_from_slice(&distances(maze, c));
+        }
+        Distances {
+            cols: maze.cols(),
+            cells,
+            d,
+        }
+    }
+
+    fn get(&self, a: Cell, b: Cell) -> Option<usize> {
+        let (i, j) = (a.0 * self.cols + a.1, b.0 * self.cols + b.1);
+        self.d[i * self.cells + j].map(|k| k as usize)
     }
 }
 
@@ -217,13 +334,44 @@ fn pick_distinct(
     Some(pool)
 }
 
-/// Cells within `moves` 4-connected moves of `from` (excluding `from`).
-fn near(maze: &Maze, from: Cell, moves: u32) -> Vec<Cell> {
-    let d = super::astar::distances(maze, from);
-    maze.free_cells()
-        .into_iter()
-        .filter(|&c| matches!(d[c.0 * maze.cols() + c.1], Some(k) if k >= 1 && k <= moves))
-        .collect()
+/// `n` visit cells drawn one after the other from `start`, each uniformly
+/// among the unused free cells within the moves left of `budget` (one move
+/// kept for every later visit) whose distance on to `end` (when given, the
+/// fixed last visit) still fits.
+fn chain(
+    free: &[Cell],
+    dist: &Distances,
+    start: Cell,
+    n: usize,
+    budget: usize,
+    end: Option<Cell>,
+    rng: &mut impl Rng,
+) -> Option<Vec<Cell>> {
+    let mut out = Vec::with_capacity(n);
+    let mut used = vec![start];
+    used.extend(end);
+    let (mut cur, mut left) = (start, budget);
+    for j in 0..n {
+        let later = n - j - 1;
+        let cand: Vec<(Cell, usize)> = free
+            .iter()
+            .filter(|c| !used.contains(c))
+            .filter_map(|&c| {
+                let k = dist.get(cur, c)?;
+                let rest = match end {
+                    Some(e) => dist.get(c, e)?,
+                    None => 0,
+                };
+                (k >= 1 && k + rest + later <= left).then_some((c, k))
+            })
+            .collect();
+        let &(c, k) = cand.get(rng.random_range(0..cand.len().max(1)))?;
+        out.push(c);
+        used.push(c);
+        cur = c;
+        left -= k;
+    }
+    Some(out)
 }
 
 fn make_objects(
@@ -251,15 +399,64 @@ fn make_objects(
         .collect()
 }
 
-fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPlan> {
+/// The Panda family-1 pattern tree (see the module docs); leaves are
+/// numbered in creation order from `*next`.
+fn and_or_tree(rng: &mut impl Rng, depth: u32, is_and: bool, next: &mut usize) -> Node {
+    let patterns: &[&str] = match (depth, is_and) {
+        (0, _) => &["reach,reach", "reach,reach,reach", "_,reach", "_,_"],
+        (1, true) => &["reach,reach"],
+        (1, false) => &["reach,reach", "_,reach", "_,_"],
+        _ => &["reach,reach"],
+    };
+    let pattern = patterns[rng.random_range(0..patterns.len())];
+    let children = pattern
+        .split(',')
+        .map(|item| {
+            if item == "_" {
+                and_or_tree(rng, depth + 1, !is_and, next)
+            } else {
+                *next += 1;
+                Node::Leaf {
+                    object: *next - 1,
+                    stay: rng.random_bool(0.5),
+                }
+            }
+        })
+        .collect();
+    if is_and {
+        Node::And(children)
+    } else {
+        Node::Or(children)
+    }
+}
+
+/// The end of a random walk of `steps` steps from `start`, each to a
+/// uniformly drawn free neighbour.
+fn random_walk(maze: &Maze, start: Cell, steps: usize, rng: &mut impl Rng) -> Cell {
+    let mut cur = start;
+    for _ in 0..steps {
+        let nb: Vec<Cell> = maze.neighbours(cur).collect();
+        if nb.is_empty() {
+            break;
+        }
+        cur = nb[rng.random_range(0..nb.len())];
+    }
+    cur
+}
+
+fn try_sample(
+    maze: &Maze,
+    dist: &Distances,
+    family: Family,
+    rng: &mut impl Rng,
+) -> Option<TaskPlan> {
     let free = maze.free_cells();
     let start = free[rng.random_range(0..free.len())];
-    let budget = MAX_ROUTE_MOVES;
+    let budget = family.max_route_moves();
     let moves = |route: &[Cell]| route.len().saturating_sub(1);
     match family {
         Family::Reach => {
-            let cand = near(maze, start, budget as u32);
-            let goal = *cand.get(rng.random_range(0..cand.len().max(1)))?;
+            let goal = chain(&free, dist, start, 1, budget, None, rng)?[0];
             let route = route_through(maze, start, &[goal], &[], rng)?;
             (moves(&route) <= budget).then(|| TaskPlan {
                 family,
@@ -272,63 +469,28 @@ fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPla
                 },
                 visits: vec![goal],
                 route,
+                blocked: Vec::new(),
             })
         }
         Family::AndOr => {
-            let root_and = rng.random_bool(0.5);
-            let pattern = rng.random_range(0..3);
-            // leaves are numbered in creation order; the tree refers to them by index
             let mut n_leaves = 0;
-            let mut leaf = |rng: &mut dyn rand::RngCore| {
-                n_leaves += 1;
-                Node::Leaf {
-                    object: n_leaves - 1,
-                    stay: rng.random_bool(0.5),
-                }
-            };
-            let children = match pattern {
-                0 => vec![leaf(rng), leaf(rng)],
-                1 => vec![leaf(rng), leaf(rng), leaf(rng)],
-                _ => {
-                    let inner = vec![leaf(rng), leaf(rng)];
-                    let inner = if root_and {
-                        Node::Or(inner)
-                    } else {
-                        Node::And(inner)
-                    };
-                    vec![inner, leaf(rng)]
-                }
-            };
-            let root = if root_and {
-                Node::And(children)
-            } else {
-                Node::Or(children)
-            };
+            let root_and = rng.random_bool(0.5);
+            let root = and_or_tree(rng, 0, root_and, &mut n_leaves);
             let mut witnesses = Vec::new();
             collect_witnesses(&root, rng, &mut witnesses);
             witnesses.shuffle(rng);
-            // witness cells: a chain of nearby cells; other leaves anywhere else
+            let visits = chain(&free, dist, start, witnesses.len(), budget, None, rng)?;
             let mut cells = vec![Cell::default(); n_leaves];
-            let mut used = vec![start];
-            let mut cur = start;
-            for &w in &witnesses {
-                let cand: Vec<Cell> = near(maze, cur, 2)
-                    .into_iter()
-                    .filter(|c| !used.contains(c))
-                    .collect();
-                let c = *cand.get(rng.random_range(0..cand.len().max(1)))?;
+            for (&w, &c) in witnesses.iter().zip(&visits) {
                 cells[w] = c;
-                used.push(c);
-                cur = c;
             }
-            let visits: Vec<Cell> = witnesses.iter().map(|&w| cells[w]).collect();
             let route = route_through(maze, start, &visits, &[], rng)?;
             if moves(&route) > budget {
                 return None;
             }
             let others: Vec<usize> = (0..n_leaves).filter(|i| !witnesses.contains(i)).collect();
             let mut exclude = route.clone();
-            exclude.extend(&used);
+            exclude.extend(&visits);
             let other_cells = pick_distinct(&free, others.len(), &exclude, rng)?;
             for (&o, c) in others.iter().zip(other_cells) {
                 cells[o] = c;
@@ -342,23 +504,12 @@ fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPla
                 structure: Structure::AndOr { root, witnesses },
                 visits,
                 route,
+                blocked: Vec::new(),
             })
         }
         Family::Sequential => {
             let k = rng.random_range(2..=4);
-            let mut cells = Vec::with_capacity(k);
-            let mut cur = start;
-            let mut used = vec![start];
-            for _ in 0..k {
-                let cand: Vec<Cell> = near(maze, cur, 2)
-                    .into_iter()
-                    .filter(|c| !used.contains(c))
-                    .collect();
-                let c = *cand.get(rng.random_range(0..cand.len().max(1)))?;
-                cells.push(c);
-                used.push(c);
-                cur = c;
-            }
+            let cells = chain(&free, dist, start, k, budget, None, rng)?;
             let route = route_through(maze, start, &cells, &[], rng)?;
             if moves(&route) > budget {
                 return None;
@@ -373,30 +524,19 @@ fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPla
                 },
                 visits: cells,
                 route,
+                blocked: Vec::new(),
             })
         }
         Family::KeyDoor => {
+            let steps = rng.random_range(KEY_DOOR_WALK);
+            let goal = random_walk(maze, start, steps, rng);
+            if goal == start {
+                return None;
+            }
             let n_on = rng.random_range(1..=2);
             let n_off = rng.random_range(0..=3);
-            // keys then goal, each near the previous; doors: route cells entered after their key
-            let mut keys = Vec::with_capacity(n_on);
-            let mut cur = start;
-            let mut used = vec![start];
-            for _ in 0..n_on {
-                let cand: Vec<Cell> = near(maze, cur, 2)
-                    .into_iter()
-                    .filter(|c| !used.contains(c))
-                    .collect();
-                let c = *cand.get(rng.random_range(0..cand.len().max(1)))?;
-                keys.push(c);
-                used.push(c);
-                cur = c;
-            }
-            let cand: Vec<Cell> = near(maze, cur, 3)
-                .into_iter()
-                .filter(|c| !used.contains(c))
-                .collect();
-            let goal = *cand.get(rng.random_range(0..cand.len().max(1)))?;
+            // keys on the way from the start to the goal, within the budget
+            let keys = chain(&free, dist, start, n_on, budget, Some(goal), rng)?;
             let mut visits = keys.clone();
             visits.push(goal);
             let route = route_through(maze, start, &visits, &[], rng)?;
@@ -450,6 +590,15 @@ fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPla
             let goal_idx = cells.len();
             roles.push(ObjectRole::Target);
             cells.push(goal);
+            // segment i (towards visits[i]) avoids the off-route doors and
+            // the doors of keys i.. (not yet visited)
+            let blocked = (0..visits.len())
+                .map(|i| {
+                    let mut b: Vec<Cell> = off_doors[..n_off].to_vec();
+                    b.extend(doors.iter().skip(i));
+                    b
+                })
+                .collect();
             Some(TaskPlan {
                 family,
                 start,
@@ -461,6 +610,7 @@ fn try_sample(maze: &Maze, family: Family, rng: &mut impl Rng) -> Option<TaskPla
                 },
                 visits,
                 route,
+                blocked,
             })
         }
     }

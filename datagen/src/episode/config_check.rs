@@ -161,8 +161,16 @@ fn check_gait(g: &GaitParams) -> Result<()> {
     non_negative(&k("hip_amplitude"), g.hip_amplitude)?;
     non_negative(&k("ankle_base"), g.ankle_base)?;
     non_negative(&k("ankle_lift"), g.ankle_lift)?;
+    non_negative(&k("ankle_push"), g.ankle_push)?;
+    within(
+        &k("ankle_phase"),
+        g.ankle_phase,
+        [-std::f64::consts::PI, std::f64::consts::PI],
+    )?;
     non_negative(&k("kp"), g.kp)?;
     non_negative(&k("kd"), g.kd)?;
+    non_negative(&k("stand_kp"), g.stand_kp)?;
+    non_negative(&k("stand_kd"), g.stand_kd)?;
     non_negative(&k("yaw_gain"), g.yaw_gain)?;
     within(&k("turn_weight"), g.turn_weight, [0.0, 1.0])
 }
@@ -171,7 +179,20 @@ fn check_follower(f: &FollowerParams) -> Result<()> {
     let k = |name: &str| format!("antmaze.follower.{name}");
     positive(&k("switch_radius"), f.switch_radius)?;
     non_negative(&k("jitter"), f.jitter)?;
+    positive(&k("cruise_speed"), f.cruise_speed)?;
+    non_negative(&k("corner_speed"), f.corner_speed)?;
+    non_negative(&k("reverse_speed"), f.reverse_speed)?;
+    positive(&k("brake"), f.brake)?;
+    non_negative(&k("velocity_gain"), f.velocity_gain)?;
+    non_negative(&k("velocity_filter"), f.velocity_filter)?;
     non_negative(&k("stop_radius"), f.stop_radius)?;
+    if !(f.hold_radius >= f.stop_radius && f.hold_radius.is_finite()) {
+        return Err(bad(
+            &k("hold_radius"),
+            f.hold_radius,
+            format!("a finite number >= stop_radius ({})", f.stop_radius),
+        ));
+    }
     if !(f.slow_radius > f.stop_radius && f.slow_radius.is_finite()) {
         return Err(bad(
             &k("slow_radius"),
@@ -197,6 +218,7 @@ pub(super) fn check_numbers(cfg: &DatasetConfig) -> Result<()> {
     check_scene(&cfg.panda.scene)?;
     check_solver(&cfg.panda.solver)?;
     count("antmaze.demos_per_record", cfg.antmaze.demos_per_record, 1)?;
+    count("antmaze.rollouts_per_record", cfg.antmaze.rollouts_per_record, 1)?;
     check_gait(&cfg.antmaze.gait)?;
     check_follower(&cfg.antmaze.follower)
 }

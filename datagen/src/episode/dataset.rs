@@ -31,7 +31,7 @@ use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
 use crate::antmaze::{self, FollowerParams, GaitParams, GenerateConfig, Maze};
 use crate::panda::{self, PandaConfig, PandaSolver, Skeleton};
-use crate::summary::{RecordTally, Summary};
+use crate::summary::{RecordTally, RolloutCounts, Summary};
 
 /// Which palettes are rendered.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,8 +61,10 @@ impl PaletteChoice {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AntSettings {
-    /// Rollouts per record (default: 1).
+    /// Verified demonstrations wanted per record (default: 2).
     pub demos_per_record: usize,
+    /// Most rollouts run for one record (default: 4).
+    pub rollouts_per_record: usize,
     /// The ant's gait pattern generator (`[antmaze.gait]`).
     pub gait: GaitParams,
     /// The waypoint follower (`[antmaze.follower]`).
@@ -72,7 +74,8 @@ pub struct AntSettings {
 impl Default for AntSettings {
     fn default() -> Self {
         AntSettings {
-            demos_per_record: 1,
+            demos_per_record: 2,
+            rollouts_per_record: 4,
             gait: GaitParams::default(),
             follower: FollowerParams::default(),
         }
@@ -96,7 +99,14 @@ impl Default for AntSettings {
 ///   (no scene restarts), the obstacle count never redrawn;
 /// - the Panda solver retires stalled candidates and gives up on a record
 ///   whose best robustness stops rising (`panda.solver.stall_checks`, `patience`).
-pub const GENERATOR_REVISION: u32 = 4;
+///
+/// Revision 5: AntMaze at the reference's scale: a faster gait (CMA-ES
+/// tuned, standing gains), a follower that brakes before turns and holds at
+/// the goal, the reference's route limits and depth-2 and/or trees, the
+/// key-door goal at the end of a random walk, start noise +-1 m, falls and
+/// stuck rollouts rejected, two demonstrations per record and up to four
+/// rollouts (`antmaze.rollouts_per_record`).
+pub const GENERATOR_REVISION: u32 = 5;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -247,6 +257,9 @@ pub struct TallyEntry {
     /// Scenes redrawn by the Panda unreachable-task rule before this record's.
     #[serde(default)]
     pub rejected_scenes: u64,
+    /// The record's AntMaze rollouts (all zero for Panda).
+    #[serde(default)]
+    pub rollouts: RolloutCounts,
 }
 
 /// `episodes-NNNNN.json`: the index entries and tallies of one file.
@@ -427,6 +440,7 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.clone(),
                         rejected_scenes: u64::from(o.rejected_scenes),
+                        rollouts: RolloutCounts::default(),
                     },
                     |o| o.record.as_ref(),
                     |r| Written {
@@ -457,6 +471,7 @@ pub fn generate(
                     seed: cfg.seed,
                     records: cfg.records,
                     demos_per_record: cfg.antmaze.demos_per_record,
+                    rollouts_per_record: cfg.antmaze.rollouts_per_record,
                     gait: cfg.antmaze.gait.clone(),
                     follower: cfg.antmaze.follower.clone(),
                 };
@@ -475,6 +490,7 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(failure_name),
                         rejected_scenes: 0,
+                        rollouts: o.rollouts,
                     },
                     |o| o.record.as_ref(),
                     |r| Written {
@@ -680,6 +696,7 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
             demos: t.demos,
             failure: t.failure,
             rejected_scenes: t.rejected_scenes,
+            rollouts: t.rollouts,
         }),
         &match cfg.domain {
             Domain::Panda => panda::Family::ALL.map(panda::Family::name),

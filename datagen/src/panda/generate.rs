@@ -173,6 +173,7 @@ pub fn generate(
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
         failure: o.failure.clone(),
         rejected_scenes: u64::from(o.rejected_scenes),
+        rollouts: Default::default(),
     });
     let summary = Summary::new(
         tallies,

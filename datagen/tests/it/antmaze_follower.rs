@@ -1,25 +1,76 @@
-//! Waypoint follower: the 0.45 m switch, the heading, and the stop at the goal.
+//! Waypoint follower: the 0.45 m switch, the heading, braking before the
+//! goal, and the hold at the goal.
 
 use vtla_datagen::antmaze::{Follower, FollowerParams};
+
+const REST: [f64; 2] = [0.0, 0.0];
 
 #[test]
 fn switches_inside_045_and_steers_at_the_waypoint() {
     let mut f = Follower::new(FollowerParams::default(), vec![[1.0, 0.0], [1.0, 3.0]]);
-    let (h, s) = f.command([0.5, 0.0]); // 0.5 m away: keep waypoint 0
+    let (h, s) = f.command([0.5, 0.0], REST); // 0.5 m away: keep waypoint 0
     assert_eq!(f.current(), 0);
     assert!(h.abs() < 1e-12 && s == 1.0);
-    let (h, _) = f.command([0.56, 0.0]); // 0.44 m: switch, steer at (1, 3)
+    let (h, _) = f.command([0.56, 0.0], REST); // 0.44 m: switch, steer at (1, 3)
     assert_eq!(f.current(), 1);
     assert!((h - (3.0f64).atan2(0.44)).abs() < 1e-12);
 }
 
+/// Closed forms of the control law at the last waypoint, for an ant at rest
+/// (`u = (1 + k) v_lim e / cruise`) and for one moving at the desired
+/// velocity (`u = v_lim e / cruise`).
 #[test]
 fn slows_and_stops_at_the_final_waypoint() {
     let p = FollowerParams::default();
     let mut f = Follower::new(p.clone(), vec![[0.0, 0.0]]);
-    assert_eq!(f.command([3.0, 0.0]).1, 1.0);
-    assert!((f.command([0.5, 0.0]).1 - 0.5 / p.slow_radius).abs() < 1e-12);
-    assert_eq!(f.command([0.1, 0.0]).1, 0.0);
+    // 3 m away: the limit is the cruise speed; at rest the command saturates
+    assert_eq!(f.command([3.0, 0.0], REST).1, 1.0);
+    // 0.5 m away: v_lim = min(sqrt(2 brake (d - stop)), cruise d / slow)
+    let d: f64 = 0.5;
+    let v_lim = (2.0 * p.brake * (d - p.stop_radius))
+        .sqrt()
+        .min(p.cruise_speed * d / p.slow_radius);
+    let (h, s) = f.command([d, 0.0], REST);
+    assert!((h.abs() - std::f64::consts::PI).abs() < 1e-12, "{h}");
+    assert!(
+        (s - ((1.0 + p.velocity_gain) * v_lim / p.cruise_speed).min(1.0)).abs() < 1e-12,
+        "{s}"
+    );
+    let (_, s) = f.command([d, 0.0], [-v_lim, 0.0]);
+    assert!((s - v_lim / p.cruise_speed).abs() < 1e-12, "{s}");
+    // inside the stop radius: hold, and keep holding up to the hold radius
+    assert_eq!(f.command([0.1, 0.0], REST).1, 0.0);
+    assert!(f.holding());
+    assert_eq!(f.command([0.25, 0.0], REST).1, 0.0);
+    // drifted beyond the hold radius: walk back, at least at min_speed
+    let (h, s) = f.command([0.4, 0.0], REST);
+    assert!(!f.holding());
+    assert!(s >= p.min_speed && (h.abs() - std::f64::consts::PI).abs() < 1e-12);
     // the final waypoint is never switched away from
     assert_eq!(f.current(), 0);
+}
+
+/// An ant running at 3 m/s towards a goal 0.5 m ahead is over the braking
+/// limit (sqrt(2 * 3 * 0.35) = 1.45 m/s): the command points against its
+/// motion. Far from the goal at the same speed it is pushed on.
+#[test]
+fn brakes_when_too_fast_for_the_distance_left() {
+    let p = FollowerParams::default();
+    let mut f = Follower::new(p.clone(), vec![[0.0, 0.0]]);
+    let (h, _) = f.command([-0.5, 0.0], [3.0, 0.0]);
+    assert!((h.abs() - std::f64::consts::PI).abs() < 1e-9, "{h}");
+    let mut f = Follower::new(p, vec![[0.0, 0.0]]);
+    let (h, s) = f.command([-5.0, 0.0], [3.0, 0.0]);
+    assert!(h.abs() < 1e-12 && s > 0.9, "{h} {s}");
+}
+
+#[test]
+fn turn_speed_interpolates_cruise_corner_and_reverse() {
+    let p = FollowerParams::default();
+    let pi = std::f64::consts::PI;
+    assert!((p.turn_speed(0.0) - p.cruise_speed).abs() < 1e-12);
+    assert!((p.turn_speed(pi / 2.0) - p.corner_speed).abs() < 1e-12);
+    assert!((p.turn_speed(pi) - p.reverse_speed).abs() < 1e-12);
+    let mid = 0.5 * (p.cruise_speed + p.corner_speed);
+    assert!((p.turn_speed(pi / 4.0) - mid).abs() < 1e-12);
 }

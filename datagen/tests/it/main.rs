@@ -11,6 +11,8 @@ mod antmaze_astar;
 mod antmaze_determinism;
 mod antmaze_follower;
 mod antmaze_observation;
+mod antmaze_rollout;
+mod antmaze_routes;
 mod antmaze_tasks;
 mod cli_output;
 mod datagen_cli;
