@@ -6,7 +6,7 @@
 //! `[antmaze.gait]` and `[antmaze.follower]` tables of a `dataset.toml`. The
 //! defaults of [`GaitParams`] and [`FollowerParams`] came from this search.
 //!
-//! Objective (minimised): the mean over six training routes of the large
+//! Objective (minimised): the mean over four training routes of the large
 //! maze (12 moves each, shortest paths between cells drawn with
 //! `record_rng(1000 + k, 0)`, jittered waypoints and start noise as in
 //! generation, so not the routes `tools/bench-antmaze` measures) of the time
@@ -63,7 +63,7 @@ fn params(x: &DVector<f64>) -> (GaitParams, FollowerParams) {
 fn routes() -> Vec<(Vec<Cell>, [f64; 2], Vec<[f64; 2]>)> {
     let maze = Maze::large();
     let free = maze.free_cells();
-    (0..6)
+    (0..4)
         .map(|k| {
             let mut rng = record_rng(1000 + k, 0);
             loop {
@@ -131,7 +131,7 @@ fn main() {
     let x0 = DVector::zeros(14);
     println!("start: {:.4}", f(&x0));
     let mut state = match CMAESOptions::new(x0, 1.0)
-        .population_size(14)
+        .population_size(12)
         .max_function_evals(evals)
         .seed(seed)
         .build(f)
@@ -149,7 +149,8 @@ fn main() {
         }
         generation += 1;
         if let Some(best) = state.overall_best_individual() {
-            println!("generation {generation}: best {:.4}", best.value);
+            let (g, f) = params(&best.point);
+            println!("generation {generation}: best {:.4}: {g:?} {f:?}", best.value);
         }
     };
     let Some(best) = result.overall_best else {

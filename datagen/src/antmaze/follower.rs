@@ -11,7 +11,7 @@
 //! With `p` the torso position, `v` its velocity low-passed with the time
 //! constant [`FollowerParams::velocity_filter`] (a trotting torso sways
 //! sideways at up to 2 m/s within each stride), `w` the current waypoint,
-//! `d = |w - p|` and `e = (w - p) / d`:
+//! `d = |w - p|`:
 //! - the speed the ant may have on reaching `w` is `v_end`: 0 at the last
 //!   waypoint; otherwise a function of the turn angle `theta` at `w` (between
 //!   the segment into `w` and the one out of it), piecewise linear from
@@ -21,6 +21,13 @@
 //! - the speed limit is `v_lim = min(cruise, sqrt(v_end^2 + 2 brake max(0,
 //!   d - r)))` (`r` the switch radius, or the stop radius at the last
 //!   waypoint), and at the last waypoint also `cruise d / slow_radius`;
+//! - within [`FollowerParams::lookahead`] `L` of an intermediate waypoint the
+//!   ant steers at the point `L - d` beyond it on the next segment (it cuts
+//!   the corner) when the turn there is at most 120 degrees and the waypoint
+//!   is not marked exact ([`Follower::with_exact`]: goals, whose regions must
+//!   be entered), else at `w`; `e` is the unit direction to that point; a
+//!   waypoint is also passed once the ant is within `L` of it and beyond the
+//!   line through it perpendicular to the next segment;
 //! - the desired velocity `v_des = v_lim e` and the command vector `u = (v_des
 //!   + velocity_gain (v_des - v)) / cruise`: the gait is sent heading
 //!   `atan2(u)` and speed `min(|u|, 1)`, so an ant that is too fast is driven
@@ -34,6 +41,9 @@ use rand::Rng;
 
 use super::maze::{Cell, Maze};
 
+/// The sharpest turn (rad, 120 degrees) whose corner the follower cuts.
+pub const CUT_MAX_TURN: f64 = 2.0 * std::f64::consts::FRAC_PI_3;
+
 /// Follower parameters.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -44,17 +54,21 @@ pub struct FollowerParams {
     pub jitter: f64,
     /// Top speed asked for, and the scale of the speed command (m/s) (default: 3.0).
     pub cruise_speed: f64,
-    /// Speed allowed at a 90 degree turn (m/s) (default: 1.5).
+    /// Speed allowed at a 90 degree turn (m/s) (default: 2.5).
     pub corner_speed: f64,
     /// Speed allowed at a reversal (180 degree turn) (m/s) (default: 0.5).
     pub reverse_speed: f64,
-    /// Deceleration the speed limit assumes (m/s^2) (default: 3.0).
+    /// Deceleration the speed limit assumes (m/s^2) (default: 4.0).
     pub brake: f64,
-    /// Gain of the velocity error in the command (default: 1.0).
+    /// Gain of the velocity error in the command (default: 0.0).
     pub velocity_gain: f64,
     /// Time constant of the first-order low-pass filter on the measured
     /// velocity (s; 0 = unfiltered) (default: 0.5).
     pub velocity_filter: f64,
+    /// Corner cutting: within this distance `L` of an intermediate waypoint
+    /// `w` the ant steers at `w + (L - d) u`, `u` the unit direction on to the
+    /// next waypoint (m; 0 = steer at the waypoint itself) (default: 2.0).
+    pub lookahead: f64,
     /// Distance to the final waypoint below which the speed limit falls
     /// linearly to 0 (m) (default: 1.0).
     pub slow_radius: f64,
@@ -72,11 +86,12 @@ impl Default for FollowerParams {
             switch_radius: 0.45,
             jitter: 0.25,
             cruise_speed: 3.0,
-            corner_speed: 1.5,
+            corner_speed: 2.5,
             reverse_speed: 0.5,
-            brake: 3.0,
-            velocity_gain: 1.0,
+            brake: 4.0,
+            velocity_gain: 0.0,
             velocity_filter: 0.5,
+            lookahead: 2.0,
             slow_radius: 1.0,
             stop_radius: 0.15,
             hold_radius: 0.3,
@@ -108,6 +123,8 @@ pub struct Follower {
     current: usize,
     holding: bool,
     velocity: [f64; 2],
+    /// Waypoints the ant must pass within the switch radius (no corner cutting).
+    exact: Vec<bool>,
 }
 
 fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
@@ -127,7 +144,26 @@ impl Follower {
             current: 0,
             holding: false,
             velocity: [0.0; 2],
+            exact: Vec::new(),
         }
+    }
+
+    /// Marks the waypoints with `exact[k]` true as ones the ant must pass
+    /// within the switch radius: their corners are not cut (goal regions of
+    /// radius 1 m must be entered).
+    #[must_use]
+    pub fn with_exact(mut self, exact: Vec<bool>) -> Self {
+        self.exact = exact;
+        self
+    }
+
+    /// Whether the corner at waypoint `k` may be cut: not an exact waypoint
+    /// and a turn of at most 120 degrees (a reversal is
+    /// driven through its waypoint). Jittered right angles measure up to
+    /// about 97 degrees, hence the 120-degree bound [`CUT_MAX_TURN`].
+    fn may_cut(&self, k: usize, from: [f64; 2]) -> bool {
+        !self.exact.get(k).copied().unwrap_or(false)
+            && self.turn_at(k, from) <= CUT_MAX_TURN
     }
 
     /// Waypoints for a cell path: the centres of `path[1..]` with jitter drawn
@@ -207,12 +243,34 @@ impl Follower {
         loop {
             let w = self.waypoints[self.current];
             let d = norm(sub(w, xy));
-            if self.current < last && d < p.switch_radius {
-                self.current += 1;
-                continue;
+            let from = if self.current == 0 {
+                xy
+            } else {
+                self.waypoints[self.current - 1]
+            };
+            let cut = self.current < last && self.may_cut(self.current, from);
+            if self.current < last {
+                // past the waypoint while cutting its corner: take the next one too
+                let next = self.waypoints[self.current + 1];
+                let seg = sub(next, w);
+                let rel = sub(xy, w);
+                let past = cut && d < p.lookahead && rel[0] * seg[0] + rel[1] * seg[1] > 0.0;
+                if d < p.switch_radius || past {
+                    self.current += 1;
+                    continue;
+                }
             }
-            let heading = (w[1] - xy[1]).atan2(w[0] - xy[0]);
             let final_wp = self.current == last;
+            let aim = if !cut || d >= p.lookahead {
+                w
+            } else {
+                let next = self.waypoints[self.current + 1];
+                let seg = sub(next, w);
+                let n = norm(seg).max(1e-12);
+                let k = (p.lookahead - d).min(n) / n;
+                [w[0] + k * seg[0], w[1] + k * seg[1]]
+            };
+            let heading = (aim[1] - xy[1]).atan2(aim[0] - xy[0]);
             if final_wp {
                 if d < p.stop_radius {
                     self.holding = true;
@@ -227,17 +285,13 @@ impl Follower {
                 let brake = (2.0 * p.brake * (d - p.stop_radius).max(0.0)).sqrt();
                 brake.min(p.cruise_speed * d / p.slow_radius)
             } else {
-                let from = if self.current == 0 {
-                    xy
-                } else {
-                    self.waypoints[self.current - 1]
-                };
                 let v_end = p.turn_speed(self.turn_at(self.current, from));
                 (v_end * v_end + 2.0 * p.brake * (d - p.switch_radius).max(0.0)).sqrt()
             }
             .min(p.cruise_speed);
-            let e = if d > 1e-12 {
-                [(w[0] - xy[0]) / d, (w[1] - xy[1]) / d]
+            let da = norm(sub(aim, xy));
+            let e = if da > 1e-12 {
+                [(aim[0] - xy[0]) / da, (aim[1] - xy[1]) / da]
             } else {
                 [0.0, 0.0]
             };

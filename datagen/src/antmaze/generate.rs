@@ -138,11 +138,12 @@ fn run_route(
     rng: &mut impl Rng,
 ) -> Rollout {
     let wps = Follower::waypoints_for(maze, route, &plan.visits, cfg.follower.jitter, rng);
+    let exact = route[1..].iter().map(|c| plan.visits.contains(c)).collect();
     let start = start_position(maze, plan.start, rng);
     Rollout::run(
         maze,
         start,
-        Follower::new(cfg.follower.clone(), wps),
+        Follower::new(cfg.follower.clone(), wps).with_exact(exact),
         &cfg.gait,
         HORIZON,
         true,

@@ -31,9 +31,12 @@
 //!   visited on the way (`& of (!Reach(door_i) U[0,511] Reach(key_i))`, door
 //!   `i` a route cell first entered after key `i`) plus 0-3 doors off the
 //!   route (never entered; their keys lie on the route), plus `F[ta,tb]
-//!   Reach(goal)`. The reference puts no limit on the planned path; here it
-//!   is capped at [`KEY_DOOR_MAX_MOVES`] = 14 moves, the longest of any
-//!   family, which the ant can cover in the 512-step horizon.
+//!   Reach(goal)`. The reference puts no limit on the planned path; here the
+//!   keys are drawn so that the route through them is at most
+//!   [`KEY_DOOR_DETOUR`] = 4 moves longer than the shortest path to the goal
+//!   and at most [`KEY_DOOR_MAX_MOVES`] = 14 moves, the longest of any
+//!   family (keys in dead ends make the ant turn back, which costs it about
+//!   as much time as two moves).
 //!
 //! Visit cells are drawn one after the other, each uniformly among the free
 //! cells whose (breadth-first) distance fits the moves left of the family's
@@ -59,6 +62,11 @@ pub const AND_OR_MAX_MOVES: usize = 14;
 pub const SEQUENTIAL_MAX_MOVES: usize = 11;
 /// Longest family-3 route (cell moves; the reference has no limit).
 pub const KEY_DOOR_MAX_MOVES: usize = 14;
+/// Largest detour (cell moves) of a family-3 route through its keys over the
+/// shortest path from the start to the goal.
+pub const KEY_DOOR_DETOUR: usize = 4;
+const KEY_DETOUR: usize = KEY_DOOR_DETOUR;
+
 /// Steps of the family-3 random walk whose end is the goal.
 pub const KEY_DOOR_WALK: std::ops::RangeInclusive<usize> = 4..=10;
 
@@ -535,8 +543,18 @@ fn try_sample(
             }
             let n_on = rng.random_range(1..=2);
             let n_off = rng.random_range(0..=3);
-            // keys on the way from the start to the goal, within the budget
-            let keys = chain(&free, dist, start, n_on, budget, Some(goal), rng)?;
+            // keys on the way from the start to the goal: a detour of at most
+            // KEY_DETOUR moves over the shortest path, within the budget
+            let direct = dist.get(start, goal)?;
+            let keys = chain(
+                &free,
+                dist,
+                start,
+                n_on,
+                budget.min(direct + KEY_DETOUR),
+                Some(goal),
+                rng,
+            )?;
             let mut visits = keys.clone();
             visits.push(goal);
             let route = route_through(maze, start, &visits, &[], rng)?;

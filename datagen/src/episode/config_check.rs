@@ -185,6 +185,7 @@ fn check_follower(f: &FollowerParams) -> Result<()> {
     positive(&k("brake"), f.brake)?;
     non_negative(&k("velocity_gain"), f.velocity_gain)?;
     non_negative(&k("velocity_filter"), f.velocity_filter)?;
+    non_negative(&k("lookahead"), f.lookahead)?;
     non_negative(&k("stop_radius"), f.stop_radius)?;
     if !(f.hold_radius >= f.stop_radius && f.hold_radius.is_finite()) {
         return Err(bad(
