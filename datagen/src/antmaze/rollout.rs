@@ -12,8 +12,9 @@
 //!   up axis above the horizontal); the first step that is not is
 //!   [`Rollout::fell_at`];
 //! - stuck: the torso more than [`STUCK_GOAL_RADIUS`] from the final
-//!   waypoint and less than [`STUCK_DISTANCE`] from where it was
-//!   [`STUCK_STEPS`] steps earlier ([`Rollout::stuck_at`]);
+//!   waypoint and, throughout the last [`STUCK_STEPS`] steps, within
+//!   [`STUCK_DISTANCE`] of where it was at their start (a turn back at a
+//!   reversal moves it farther) ([`Rollout::stuck_at`]);
 //! - wall contact: steps in which a part of the ant touched a wall
 //!   ([`Ant::touched_wall`]) are counted in [`Rollout::wall_contact_steps`].
 //!
@@ -32,7 +33,8 @@ pub const HORIZON: usize = 512;
 /// Window of the stuck check (control steps; 3 s).
 pub const STUCK_STEPS: usize = 60;
 
-/// Least torso displacement (m) over [`STUCK_STEPS`] of an ant that is not stuck.
+/// Least excursion (m) of the torso from its position [`STUCK_STEPS`] steps
+/// earlier of an ant that is not stuck.
 pub const STUCK_DISTANCE: f64 = 0.3;
 
 /// Beyond this distance (m) from the final waypoint a standing ant is stuck
@@ -87,8 +89,13 @@ impl Rollout {
                 fell_at = Some(t + 1);
             }
             if stuck_at.is_none() && t + 1 >= STUCK_STEPS {
-                let past = observations[t + 1 - STUCK_STEPS];
-                let moved = (obs[0] - past[0]).hypot(obs[1] - past[1]);
+                // the farthest the torso got from where it was STUCK_STEPS ago
+                let window = &observations[t + 1 - STUCK_STEPS..];
+                let past = window[0];
+                let moved = window
+                    .iter()
+                    .map(|o| (o[0] - past[0]).hypot(o[1] - past[1]))
+                    .fold(0.0, f64::max);
                 let to_goal = (obs[0] - goal[0]).hypot(obs[1] - goal[1]);
                 if moved < STUCK_DISTANCE && to_goal > STUCK_GOAL_RADIUS {
                     stuck_at = Some(t + 1);

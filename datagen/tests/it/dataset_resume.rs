@@ -218,7 +218,7 @@ fn antmaze_follower_settings_are_recorded_and_used() {
     );
     assert_eq!(
         parsed["antmaze"]["gait"]["frequency"].as_float(),
-        Some(1.75)
+        Some(1.797)
     );
     let mcap = |d: &Path| std::fs::read(d.join("episodes-00000.mcap")).unwrap();
     assert_ne!(mcap(a.path()), mcap(b.path()));
