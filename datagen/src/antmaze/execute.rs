@@ -123,12 +123,36 @@ pub fn execute_actions(
     Ok(Execution::new(observations, actions.to_vec()))
 }
 
+/// Spacing (m) of the waypoints [`follow_path`] keeps of a path: half a
+/// cell, so the follower steers through every cell the path crosses.
+pub const FOLLOW_SPACING: f64 = 2.0;
+
+/// The points of `path` kept as waypoints: greedily from the first, each
+/// point at least `spacing` from the last one kept, and always the last
+/// point. A dense path (512 samples, a few centimetres apart while the ant
+/// is slow) would otherwise turn every sample into a waypoint, and the
+/// follower's braking before turns would read the sway between samples as
+/// sharp turns.
+pub fn thin_path(path: &[[f64; 2]], spacing: f64) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(path.len());
+    for (i, &p) in path.iter().enumerate() {
+        let far = out
+            .last()
+            .is_none_or(|q| (p[0] - q[0]).hypot(p[1] - q[1]) >= spacing);
+        if far || i + 1 == path.len() {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// Follows the xy `path` (a candidate's 512 samples, or any waypoints) for
 /// [`HORIZON`] control steps from `start` with the generator's controller:
 /// [`Follower`] (steer at the current waypoint, take the next within
 /// `switch_radius`, slow down and stop at the last) driving the [`super::Gait`]
 /// with yaw 0, as [`Rollout::run`] does for the demonstrations (which follow
-/// jittered cell centres instead). The follower tracks the path's geometry,
+/// jittered cell centres instead), through the points [`thin_path`] keeps
+/// [`FOLLOW_SPACING`] apart. The follower tracks the path's geometry,
 /// not its timing. `follower` and `gait` are the dataset's settings
 /// (`dataset.toml` `[antmaze.follower]`, `[antmaze.gait]`; defaults
 /// [`FollowerParams::default`], [`GaitParams::default`]).
@@ -143,7 +167,7 @@ pub fn follow_path(
     let r = Rollout::run(
         maze,
         [start[0], start[1]],
-        Follower::new(follower.clone(), path.to_vec()),
+        Follower::new(follower.clone(), thin_path(path, FOLLOW_SPACING)),
         gait,
         HORIZON,
         false,
@@ -175,6 +199,20 @@ mod tests {
         let mut low = o;
         low[2] = 0.26;
         assert!(!upright(&low));
+    }
+
+    /// Samples 0.1 m apart along x from 0 to 2.1 m, thinned at 0.45 m:
+    /// every fifth sample (0.5 m apart) and the last one.
+    #[test]
+    fn thin_path_keeps_points_a_spacing_apart_and_the_end() {
+        let path: Vec<[f64; 2]> = (0..=21).map(|k| [0.1 * k as f64, 0.0]).collect();
+        let kept: Vec<f64> = thin_path(&path, 0.45).iter().map(|p| p[0]).collect();
+        let want = [0.0, 0.5, 1.0, 1.5, 2.0, 2.1];
+        assert_eq!(kept.len(), want.len(), "{kept:?}");
+        for (k, w) in kept.iter().zip(want) {
+            assert!((k - w).abs() < 1e-9, "{kept:?}");
+        }
+        assert!(thin_path(&[], 0.45).is_empty());
     }
 
     #[test]

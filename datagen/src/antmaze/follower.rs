@@ -23,11 +23,12 @@
 //!   waypoint), and at the last waypoint also `cruise d / slow_radius`;
 //! - within [`FollowerParams::lookahead`] `L` of an intermediate waypoint the
 //!   ant steers at the point `L - d` beyond it on the next segment (it cuts
-//!   the corner) when the turn there is at most 120 degrees and the waypoint
-//!   is not marked exact ([`Follower::with_exact`]: goals, whose regions must
-//!   be entered), else at `w`; `e` is the unit direction to that point; a
-//!   waypoint is also passed once the ant is within `L` of it and beyond the
-//!   line through it perpendicular to the next segment;
+//!   the corner) when the turn there is at most 120 degrees, with the
+//!   smaller [`FollowerParams::exact_lookahead`] at waypoints marked exact
+//!   ([`Follower::with_exact`]: goals, whose 1 m regions must be entered),
+//!   else at `w`; `e` is the unit direction to that point; a waypoint is also
+//!   passed once the ant is within `L` of it and beyond the line through it
+//!   perpendicular to the next segment;
 //! - the desired velocity `v_des = v_lim e` and the command vector `u = (v_des
 //!   + velocity_gain (v_des - v)) / cruise`: the gait is sent heading
 //!   `atan2(u)` and speed `min(|u|, 1)`, so an ant that is too fast is driven
@@ -52,9 +53,9 @@ pub struct FollowerParams {
     pub switch_radius: f64,
     /// Half-width of the uniform jitter of intermediate waypoints (m) (default: 0.25).
     pub jitter: f64,
-    /// Top speed asked for, and the scale of the speed command (m/s) (default: 3.0).
+    /// Top speed asked for, and the scale of the speed command (m/s) (default: 3.5).
     pub cruise_speed: f64,
-    /// Speed allowed at a 90 degree turn (m/s) (default: 2.5).
+    /// Speed allowed at a 90 degree turn (m/s) (default: 3.0).
     pub corner_speed: f64,
     /// Speed allowed at a reversal (180 degree turn) (m/s) (default: 0.5).
     pub reverse_speed: f64,
@@ -69,6 +70,10 @@ pub struct FollowerParams {
     /// `w` the ant steers at `w + (L - d) u`, `u` the unit direction on to the
     /// next waypoint (m; 0 = steer at the waypoint itself) (default: 2.0).
     pub lookahead: f64,
+    /// The look-ahead at waypoints marked exact ([`Follower::with_exact`]):
+    /// small enough that the ant still passes well inside their 1 m goal
+    /// regions (m) (default: 0.8).
+    pub exact_lookahead: f64,
     /// Distance to the final waypoint below which the speed limit falls
     /// linearly to 0 (m) (default: 1.0).
     pub slow_radius: f64,
@@ -85,13 +90,14 @@ impl Default for FollowerParams {
         FollowerParams {
             switch_radius: 0.45,
             jitter: 0.25,
-            cruise_speed: 3.0,
-            corner_speed: 2.5,
+            cruise_speed: 3.5,
+            corner_speed: 3.0,
             reverse_speed: 0.5,
             brake: 4.0,
             velocity_gain: 0.0,
             velocity_filter: 0.5,
             lookahead: 2.0,
+            exact_lookahead: 0.8,
             slow_radius: 1.0,
             stop_radius: 0.15,
             hold_radius: 0.3,
@@ -157,13 +163,20 @@ impl Follower {
         self
     }
 
-    /// Whether the corner at waypoint `k` may be cut: not an exact waypoint
-    /// and a turn of at most 120 degrees (a reversal is
-    /// driven through its waypoint). Jittered right angles measure up to
-    /// about 97 degrees, hence the 120-degree bound [`CUT_MAX_TURN`].
-    fn may_cut(&self, k: usize, from: [f64; 2]) -> bool {
-        !self.exact.get(k).copied().unwrap_or(false)
-            && self.turn_at(k, from) <= CUT_MAX_TURN
+    /// The look-ahead with which the corner at waypoint `k` is cut, 0 for
+    /// none: [`FollowerParams::exact_lookahead`] at an exact waypoint, else
+    /// [`FollowerParams::lookahead`], for turns of at most 120 degrees (a
+    /// reversal is driven through its waypoint). Jittered right angles
+    /// measure up to about 97 degrees, hence the 120-degree bound
+    /// [`CUT_MAX_TURN`].
+    fn cut_lookahead(&self, k: usize, from: [f64; 2]) -> f64 {
+        if self.turn_at(k, from) > CUT_MAX_TURN {
+            0.0
+        } else if self.exact.get(k).copied().unwrap_or(false) {
+            self.params.exact_lookahead
+        } else {
+            self.params.lookahead
+        }
     }
 
     /// Waypoints for a cell path: the centres of `path[1..]` with jitter drawn
@@ -248,26 +261,30 @@ impl Follower {
             } else {
                 self.waypoints[self.current - 1]
             };
-            let cut = self.current < last && self.may_cut(self.current, from);
+            let look = if self.current < last {
+                self.cut_lookahead(self.current, from)
+            } else {
+                0.0
+            };
             if self.current < last {
                 // past the waypoint while cutting its corner: take the next one too
                 let next = self.waypoints[self.current + 1];
                 let seg = sub(next, w);
                 let rel = sub(xy, w);
-                let past = cut && d < p.lookahead && rel[0] * seg[0] + rel[1] * seg[1] > 0.0;
+                let past = d < look && rel[0] * seg[0] + rel[1] * seg[1] > 0.0;
                 if d < p.switch_radius || past {
                     self.current += 1;
                     continue;
                 }
             }
             let final_wp = self.current == last;
-            let aim = if !cut || d >= p.lookahead {
+            let aim = if d >= look {
                 w
             } else {
                 let next = self.waypoints[self.current + 1];
                 let seg = sub(next, w);
                 let n = norm(seg).max(1e-12);
-                let k = (p.lookahead - d).min(n) / n;
+                let k = (look - d).min(n) / n;
                 [w[0] + k * seg[0], w[1] + k * seg[1]]
             };
             let heading = (aim[1] - xy[1]).atan2(aim[0] - xy[0]);

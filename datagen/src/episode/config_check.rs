@@ -186,6 +186,7 @@ fn check_follower(f: &FollowerParams) -> Result<()> {
     non_negative(&k("velocity_gain"), f.velocity_gain)?;
     non_negative(&k("velocity_filter"), f.velocity_filter)?;
     non_negative(&k("lookahead"), f.lookahead)?;
+    within(&k("exact_lookahead"), f.exact_lookahead, [0.0, 1.0])?;
     non_negative(&k("stop_radius"), f.stop_radius)?;
     if !(f.hold_radius >= f.stop_radius && f.hold_radius.is_finite()) {
         return Err(bad(

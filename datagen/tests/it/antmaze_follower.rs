@@ -83,11 +83,11 @@ fn brakes_when_too_fast_for_the_distance_left() {
 }
 
 /// With look-ahead `L` = 2 m, 0.5 m before a right-angle corner at (1, 0)
-/// whose next segment runs to (1, 3), the ant steers at (1, 1.5); a goal
-/// marked exact is steered at directly; once beyond the corner's
+/// whose next segment runs to (1, 3), the ant steers at (1, 1.5); at a goal
+/// marked exact it cuts with the smaller exact look-ahead; once beyond the corner's
 /// perpendicular line the next waypoint is taken.
 #[test]
-fn cuts_right_angle_corners_but_not_at_exact_waypoints() {
+fn cuts_right_angle_corners_less_at_exact_waypoints() {
     let p = FollowerParams {
         lookahead: 2.0,
         ..plain()
@@ -97,9 +97,14 @@ fn cuts_right_angle_corners_but_not_at_exact_waypoints() {
     let (h, _) = f.command([0.5, 0.0], REST);
     assert!((h - 1.5f64.atan2(0.5)).abs() < 1e-12, "{h}");
     assert_eq!(f.current(), 0);
+    // marked exact: the smaller look-ahead (0.8 m by default), so from
+    // 1 m away the ant steers at the waypoint, from 0.5 m at (1, 0.3)
     let mut f = Follower::new(p.clone(), wps.clone()).with_exact(vec![true, true]);
-    let (h, _) = f.command([0.5, 0.0], REST);
+    let (h, _) = f.command([0.0, 0.0], REST);
     assert!(h.abs() < 1e-12, "{h}");
+    let (h, _) = f.command([0.5, 0.0], REST);
+    let rise = p.exact_lookahead - 0.5;
+    assert!((h - rise.atan2(0.5)).abs() < 1e-12, "{h}");
     let mut f = Follower::new(p, wps);
     f.command([0.9, 0.2], REST); // 0.22 m from (1, 0): switch inside 0.45 m
     assert_eq!(f.current(), 1);
