@@ -3,8 +3,12 @@
 //!
 //! `cargo run --release -p vtla-datagen --example antmaze_tune_gait -- [EVALS] [SEED]`
 //! (default 420 evaluations, seed 1) prints the best parameters found as the
-//! `[antmaze.gait]` and `[antmaze.follower]` tables of a `dataset.toml`. The
-//! defaults of [`GaitParams`] and [`FollowerParams`] came from this search.
+//! `[antmaze.gait]` and `[antmaze.follower]` tables of a `dataset.toml`,
+//! starting from the current defaults of [`GaitParams`] and
+//! [`FollowerParams`]. (The walking defaults came from an earlier search of
+//! the open-floor speed; the follower's were chosen by sweeps over 12-move
+//! routes and generation samples, see the README's AntMaze section. A
+//! search with this objective takes about 2 s per evaluation on one core.)
 //!
 //! Objective (minimised): the mean over four training routes of the large
 //! maze (12 moves each, shortest paths between cells drawn with
@@ -59,8 +63,11 @@ fn params(x: &DVector<f64>) -> (GaitParams, FollowerParams) {
     (gait, follower)
 }
 
-/// The training routes: `(route, start xy, waypoints)`.
-fn routes() -> Vec<(Vec<Cell>, [f64; 2], Vec<[f64; 2]>)> {
+/// One training route: the cells, the start xy and the waypoints.
+type Route = (Vec<Cell>, [f64; 2], Vec<[f64; 2]>);
+
+/// The training routes.
+fn routes() -> Vec<Route> {
     let maze = Maze::large();
     let free = maze.free_cells();
     (0..4)
@@ -95,7 +102,7 @@ fn routes() -> Vec<(Vec<Cell>, [f64; 2], Vec<[f64; 2]>)> {
         .collect()
 }
 
-fn objective(x: &DVector<f64>, maze: &Maze, set: &[(Vec<Cell>, [f64; 2], Vec<[f64; 2]>)]) -> f64 {
+fn objective(x: &DVector<f64>, maze: &Maze, set: &[Route]) -> f64 {
     let (gait, follower) = params(x);
     let mut cost = 0.0;
     for (_, start, wps) in set {
@@ -150,7 +157,10 @@ fn main() {
         generation += 1;
         if let Some(best) = state.overall_best_individual() {
             let (g, f) = params(&best.point);
-            println!("generation {generation}: best {:.4}: {g:?} {f:?}", best.value);
+            println!(
+                "generation {generation}: best {:.4}: {g:?} {f:?}",
+                best.value
+            );
         }
     };
     let Some(best) = result.overall_best else {

@@ -223,7 +223,7 @@ fn histograms(out: &std::path::Path) {
                     img.put_pixel(x0 + m as u32 * bar_w + x, base - 1 - y, colours[k]);
                 }
             }
-            if m % 2 == 0 {
+            if m % 4 == 0 {
                 let label = m.to_string();
                 draw_text(
                     &mut img,

@@ -29,10 +29,11 @@
 //!   else at `w`; `e` is the unit direction to that point; a waypoint is also
 //!   passed once the ant is within `L` of it and beyond the line through it
 //!   perpendicular to the next segment;
-//! - the desired velocity `v_des = v_lim e` and the command vector `u = (v_des
-//!   + velocity_gain (v_des - v)) / cruise`: the gait is sent heading
-//!   `atan2(u)` and speed `min(|u|, 1)`, so an ant that is too fast is driven
-//!   against its motion (it brakes with its legs);
+//! - the desired velocity is `v_des = v_lim e` and the command vector
+//!   `u = (v_des + velocity_gain (v_des - v)) / cruise`: the gait is sent
+//!   heading `atan2(u)` and speed `min(|u|, 1)`, so with a positive gain an
+//!   ant that is too fast is driven against its motion (it brakes with its
+//!   legs);
 //! - at the last waypoint, once within [`FollowerParams::stop_radius`], the
 //!   follower holds (speed 0: the gait stands with its standing gains) until
 //!   the torso drifts beyond [`FollowerParams::hold_radius`]; outside the hold
@@ -249,8 +250,8 @@ impl Follower {
         // v_f += a (v - v_f), a = dt / (tau + dt): the backward-Euler first-order filter
         let dt = super::ant::CONTROL_DT;
         let alpha = dt / (p.velocity_filter.max(0.0) + dt);
-        for k in 0..2 {
-            self.velocity[k] += alpha * (vel[k] - self.velocity[k]);
+        for (f, v) in self.velocity.iter_mut().zip(vel) {
+            *f += alpha * (v - *f);
         }
         let vel = self.velocity;
         loop {

@@ -22,12 +22,19 @@ use super::ant::{ACT_DIM, ACTUATOR_ORDER, ANKLE_SIGN, CONTROL_DT, LEG_SIGNS, OBS
 
 /// Gait parameters.
 ///
-/// The defaults were found by CMA-ES (`cmaes` crate, example
-/// `antmaze_tune_gait`) in the rapier simulation: the objective is the mean
-/// speed along +x and +y over steps 40..240 on open floor from a standing
-/// start plus the time to cover the 20 m corridor (3,1) -> (3,6) and a
-/// 12-move route with 6 turns, any fall (torso not upright) counting as a
-/// failure. See the `AntMaze` section of the README for the measured speeds.
+/// The eight walking parameters (frequency, hip amplitude, ankle base,
+/// lift, push and phase, kp, kd) are the best point of a CMA-ES search of
+/// this gait in the rapier simulation (the `cmaes` crate) that maximised the
+/// open-floor speed along the axes without a fall; the example
+/// `antmaze_tune_gait` runs the search again, with the route objective
+/// described there, starting from these values. The standing gains are the
+/// earlier walking gains (a firm stand), the yaw loop is unchanged. Measured
+/// with `tools/bench-antmaze` (release build): 3.0-3.07 m/s on open floor in
+/// the four axis directions (steps 100..400), 3.0 m/s cruise in the 20 m
+/// corridor (3,1) -> (3,6) and 2.56 m/s from a standing start to the stop,
+/// 2.17 m/s mean over twelve 12-move routes with 4.6 turns each; a +x -> +y
+/// command change at full speed overshoots 2.0 m along +x on open floor (the
+/// turning radius), which is why the follower brakes and cuts corners.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GaitParams {

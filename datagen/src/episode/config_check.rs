@@ -220,7 +220,11 @@ pub(super) fn check_numbers(cfg: &DatasetConfig) -> Result<()> {
     check_scene(&cfg.panda.scene)?;
     check_solver(&cfg.panda.solver)?;
     count("antmaze.demos_per_record", cfg.antmaze.demos_per_record, 1)?;
-    count("antmaze.rollouts_per_record", cfg.antmaze.rollouts_per_record, 1)?;
+    count(
+        "antmaze.rollouts_per_record",
+        cfg.antmaze.rollouts_per_record,
+        1,
+    )?;
     check_gait(&cfg.antmaze.gait)?;
     check_follower(&cfg.antmaze.follower)
 }

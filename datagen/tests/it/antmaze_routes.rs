@@ -23,7 +23,11 @@ fn plans(family: Family, n: u64) -> Vec<TaskPlan> {
 fn assert_connected(maze: &Maze, route: &[Cell]) {
     for w in route.windows(2) {
         assert!(maze.is_free(w[0]) && maze.is_free(w[1]));
-        assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1, "{route:?}");
+        assert_eq!(
+            w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1),
+            1,
+            "{route:?}"
+        );
     }
 }
 
