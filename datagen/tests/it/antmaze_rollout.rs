@@ -4,6 +4,9 @@
 //! and the generator's solve rate per family on a small sample.
 
 use vtla_datagen::antmaze::generate::Failure;
+use vtla_datagen::summary::RolloutCounts;
+
+use crate::episode_roundtrip::{fast_antmaze, make};
 use vtla_datagen::antmaze::{
     Family, Follower, FollowerParams, GaitParams, GenerateConfig, HORIZON, Maze, Rollout,
     generate_record, summarize,
@@ -128,9 +131,63 @@ fn each_family_solves_at_least_80_percent() {
             of.len()
         );
     }
+    let (mut two, mut distinct_routes, mut solved) = (0, 0, 0);
     for rec in outcomes.iter().filter_map(|o| o.record.as_ref()) {
+        solved += 1;
         for d in &rec.demos {
             assert!(d.observations.iter().all(|o| up_z(o) > 0.0 && o[2] > 0.3));
         }
+        if let [a, b, ..] = rec.demos.as_slice() {
+            two += 1;
+            assert_ne!(a.xy, b.xy, "record {}: identical demonstrations", rec.index);
+            distinct_routes += usize::from(a.route != b.route);
+        }
     }
+    // most records keep two demonstrations (distinct trajectories); a
+    // re-planned route that differs is kept only when it also meets the
+    // windows calibrated on the first rollout, which a longer detour rarely
+    // does, so only some pairs differ in their route
+    assert!(two * 10 >= solved * 6, "{two} of {solved} with two demos");
+    assert!(distinct_routes >= 1, "no pair on distinct routes");
+}
+
+/// `summary.json` of a generated dataset carries the rollout counts (runs,
+/// falls, stuck, missed goals, wall contacts), equal to the counts of the
+/// same records generated again in memory.
+#[test]
+fn summary_json_counts_rollouts_and_wall_contacts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = fast_antmaze();
+    make(tmp.path(), &cfg, 2);
+    let text = std::fs::read_to_string(tmp.path().join("summary.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let on_disk: RolloutCounts = serde_json::from_value(json["rollouts"].clone()).unwrap();
+    for key in [
+        "run",
+        "fell",
+        "stuck",
+        "missed_goal",
+        "with_wall_contact",
+        "wall_contact_steps",
+    ] {
+        assert!(json["rollouts"][key].is_u64(), "rollouts.{key} in {text}");
+    }
+    let maze = Maze::large();
+    let gcfg = GenerateConfig {
+        seed: cfg.seed,
+        records: cfg.records,
+        demos_per_record: cfg.antmaze.demos_per_record,
+        rollouts_per_record: cfg.antmaze.rollouts_per_record,
+        gait: cfg.antmaze.gait.clone(),
+        follower: cfg.antmaze.follower.clone(),
+    };
+    let mut want = RolloutCounts::default();
+    for i in 0..cfg.records {
+        want.add(&generate_record(&maze, &gcfg, i).rollouts);
+    }
+    assert_eq!(on_disk, want);
+    // every record runs at least one rollout, two when it keeps two demos
+    assert!(want.run >= cfg.records);
+    assert!(want.with_wall_contact <= want.run);
+    assert!(want.wall_contact_steps >= want.with_wall_contact);
 }
