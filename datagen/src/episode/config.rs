@@ -42,8 +42,10 @@ impl PaletteChoice {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AntSettings {
-    /// Rollouts per record (default: 1).
+    /// Verified demonstrations wanted per record (default: 2).
     pub demos_per_record: usize,
+    /// Most rollouts run for one record (default: 4).
+    pub rollouts_per_record: usize,
     /// The ant's gait pattern generator (`[antmaze.gait]`).
     pub gait: GaitParams,
     /// The waypoint follower (`[antmaze.follower]`).
@@ -53,7 +55,8 @@ pub struct AntSettings {
 impl Default for AntSettings {
     fn default() -> Self {
         AntSettings {
-            demos_per_record: 1,
+            demos_per_record: 2,
+            rollouts_per_record: 4,
             gait: GaitParams::default(),
             follower: FollowerParams::default(),
         }
@@ -77,7 +80,14 @@ impl Default for AntSettings {
 ///   (no scene restarts), the obstacle count never redrawn;
 /// - the Panda solver retires stalled candidates and gives up on a record
 ///   whose best robustness stops rising (`panda.solver.stall_checks`, `patience`).
-pub const GENERATOR_REVISION: u32 = 4;
+///
+/// Revision 5: AntMaze at the reference's scale: a faster gait (CMA-ES
+/// tuned, standing gains), a follower that brakes before turns and holds at
+/// the goal, the reference's route limits and depth-2 and/or trees, the
+/// key-door goal at the end of a random walk, start noise +-1 m, falls and
+/// stuck rollouts rejected, two demonstrations per record and up to four
+/// rollouts (`antmaze.rollouts_per_record`).
+pub const GENERATOR_REVISION: u32 = 5;
 
 /// The resolved configuration of a dataset (`dataset.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

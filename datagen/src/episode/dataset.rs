@@ -32,7 +32,7 @@ use super::panda::{PandaEpisodes, StageTimes, serde_name};
 use super::writer::{EpisodeWriter, write_file};
 use crate::antmaze::{self, GenerateConfig, Maze};
 use crate::panda::{self, PandaSolver, Skeleton};
-use crate::summary::Summary;
+use crate::summary::{RolloutCounts, Summary};
 use vtla::episode::formula_id;
 
 /// Progress events for the binary's bar.
@@ -155,6 +155,7 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(panda::Failure::key),
                         rejected_scenes: u64::from(o.rejected_scenes),
+                        rollouts: RolloutCounts::default(),
                     },
                     |o| o.record.as_ref(),
                     |r| Written {
@@ -185,6 +186,7 @@ pub fn generate(
                     seed: cfg.seed,
                     records: cfg.records,
                     demos_per_record: cfg.antmaze.demos_per_record,
+                    rollouts_per_record: cfg.antmaze.rollouts_per_record,
                     gait: cfg.antmaze.gait.clone(),
                     follower: cfg.antmaze.follower.clone(),
                 };
@@ -203,6 +205,7 @@ pub fn generate(
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
                         failure: o.failure.as_ref().map(failure_name),
                         rejected_scenes: 0,
+                        rollouts: o.rollouts,
                     },
                     |o| o.record.as_ref(),
                     |r| Written {

@@ -14,7 +14,7 @@ use super::error::{EpisodeWriteError, Result, io};
 use super::writer::write_file;
 use crate::antmaze::{self};
 use crate::panda::{self};
-use crate::summary::{RecordTally, Summary};
+use crate::summary::{RecordTally, RolloutCounts, Summary};
 
 /// File name of episode file `k`.
 pub fn file_name(k: u64) -> String {
@@ -43,6 +43,9 @@ pub struct TallyEntry {
     /// Scenes redrawn by the Panda unreachable-task rule before this record's.
     #[serde(default)]
     pub rejected_scenes: u64,
+    /// The record's AntMaze rollouts (all zero for Panda).
+    #[serde(default)]
+    pub rollouts: RolloutCounts,
 }
 
 /// `episodes-NNNNN.json`: the index entries and tallies of one file.
@@ -147,6 +150,7 @@ pub fn build_index(dir: &Path) -> Result<Summary> {
             demos: t.demos,
             failure: t.failure,
             rejected_scenes: t.rejected_scenes,
+            rollouts: t.rollouts,
         }),
         &match cfg.domain {
             Domain::Panda => panda::Family::ALL.map(panda::Family::name),
