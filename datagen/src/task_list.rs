@@ -139,7 +139,7 @@ pub fn antmaze_line(maze: &Maze, seed: u64, index: u64) -> TaskLine {
     let mut line = TaskLine::empty(index, Domain::Antmaze);
     let family = antmaze::Family::ALL[(index % 4) as usize];
     line.family = family_name(family);
-    line.family_code = family.code() as u8;
+    line.family_code = family.code();
     match TaskPlan::sample(maze, family, &mut record_rng(seed, index)) {
         Some(plan) => {
             line.structure = Some(structure_text(&plan));

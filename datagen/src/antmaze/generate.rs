@@ -16,10 +16,7 @@
 //! which `summary.json` adds up. [`generate`] runs records in parallel with
 //! rayon; the output does not depend on the thread count.
 
-use std::time::Instant;
-
 use rand::Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::seed::record_rng;
@@ -32,7 +29,7 @@ use super::calibrate::{LAST_STEP, antmaze_aps, calibrate};
 use super::follower::{Follower, FollowerParams};
 use super::gait::GaitParams;
 use super::maze::{Cell, Maze};
-use super::record::{AntRecord, Demo};
+use super::record::{AntRecord, Demonstration};
 use super::rollout::{HORIZON, Rollout};
 use super::tasks::{Family, TaskPlan};
 
@@ -91,9 +88,21 @@ pub enum Failure {
     Unverified,
 }
 
+impl Failure {
+    /// The failure's key in the tallies and `summary.json` (its snake_case
+    /// name: `no_plan`, `missed_goal`, ...); the Panda counterpart is
+    /// [`crate::panda::Failure::key`].
+    pub fn key(self) -> String {
+        serde_json::to_value(self)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default()
+    }
+}
+
 /// The result of one record.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
+pub struct AntOutcome {
     /// Record index.
     pub index: u64,
     /// Family.
@@ -108,9 +117,9 @@ pub struct Outcome {
     pub route_moves: usize,
 }
 
-fn demo_of(plan: &TaskPlan, r: &Rollout, route: &[Cell], rho: f64) -> Demo {
+fn demo_of(plan: &TaskPlan, r: &Rollout, route: &[Cell], rho: f64) -> Demonstration {
     let goal = plan.objects_goal_xy();
-    Demo {
+    Demonstration {
         xy: r.xy()[..=LAST_STEP as usize].to_vec(),
         observations: r.observations.clone(),
         actions: r.actions.clone(),
@@ -170,12 +179,12 @@ fn check_rollout(r: &Rollout, goal: [f64; 2], counts: &mut RolloutCounts) -> Opt
 }
 
 /// Generates record `index` (deterministic in `(cfg.seed, index)`).
-pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome {
+pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> AntOutcome {
     let mut rng = record_rng(cfg.seed, index);
     let family = Family::ALL[(index % 4) as usize];
     let mut counts = RolloutCounts::default();
     let Some(plan) = TaskPlan::sample(maze, family, &mut rng) else {
-        return Outcome {
+        return AntOutcome {
             index,
             family,
             record: None,
@@ -235,7 +244,7 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
     }
     let route_moves = plan.route.len().saturating_sub(1);
     let (Some(formula), false) = (formula, demos.is_empty()) else {
-        return Outcome {
+        return AntOutcome {
             index,
             family,
             record: None,
@@ -245,7 +254,7 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
         };
     };
     let goal_cell = plan.goal();
-    Outcome {
+    AntOutcome {
         index,
         family,
         record: Some(AntRecord {
@@ -265,44 +274,14 @@ pub fn generate_record(maze: &Maze, cfg: &GenerateConfig, index: u64) -> Outcome
     }
 }
 
-/// Failure reason as written in `summary.json`.
-fn failure_name(f: Failure) -> String {
-    serde_json::to_value(f)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_owned))
-        .unwrap_or_default()
-}
-
 /// The shared [`Summary`] of `outcomes`; `seconds` is the total wall-clock time.
-pub fn summarize(outcomes: &[Outcome], seconds: f64) -> Summary {
+pub fn summarize(outcomes: &[AntOutcome], seconds: f64) -> Summary {
     let tallies = outcomes.iter().map(|o| RecordTally {
-        family: o.family.code() as u8,
+        family: o.family.code(),
         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
-        failure: o.failure.map(failure_name),
+        failure: o.failure.map(Failure::key),
         rejected_scenes: 0,
         rollouts: o.rollouts,
     });
     Summary::new(tallies, &Family::ALL.map(Family::name), seconds)
-}
-
-/// Generates all records of `cfg` in parallel (rayon's current pool), calling
-/// `progress` once per finished record; outcomes are in index order.
-pub fn generate(cfg: &GenerateConfig, progress: &(dyn Fn() + Sync)) -> (Vec<Outcome>, Summary) {
-    let maze = Maze::large();
-    let t0 = Instant::now();
-    let outcomes: Vec<Outcome> = (0..cfg.records)
-        .into_par_iter()
-        .map(|i| {
-            let o = generate_record(&maze, cfg, i);
-            progress();
-            o
-        })
-        .collect();
-    let summary = summarize(&outcomes, t0.elapsed().as_secs_f64());
-    tracing::info!(
-        records = summary.records,
-        solved = summary.solved,
-        "antmaze generation done"
-    );
-    (outcomes, summary)
 }

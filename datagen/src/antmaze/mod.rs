@@ -10,7 +10,9 @@
 //!   => Rollout (rollout.rs: 513 observations, 512 actions)
 //!   -> calibrate (calibrate.rs: F intervals from entry/exit times; exact robustness > 0
 //!      by the core scorer vtla::eval::antmaze_robustness)
-//!   -> AntRecord (record.rs: JSON lines) ; generate.rs runs records with rayon + Summary
+//!   -> AntRecord (record.rs: the task and its Demonstrations) ; generate.rs: one record
+//!      (generate_record -> AntOutcome, Failure) and its Summary; the dataset
+//!      driver (crate::episode) runs records in parallel and writes MCAP
 //! ```
 //!
 //! For evaluation, [`execute_actions`] replays a candidate's actions and
@@ -50,8 +52,8 @@ pub use error::{AntMazeError, Result};
 pub use execute::{Execution, execute_actions, follow_path, upright};
 pub use follower::{Follower, FollowerParams};
 pub use gait::{Gait, GaitParams};
-pub use generate::{GenerateConfig, Outcome, generate, generate_record, summarize};
+pub use generate::{AntOutcome, Failure, GenerateConfig, generate_record, summarize};
 pub use maze::{Cell, Maze};
-pub use record::{AntRecord, Demo, write_jsonl};
+pub use record::{AntRecord, Demonstration};
 pub use rollout::{HORIZON, Rollout};
 pub use tasks::{Family, Structure, TaskPlan};

@@ -1,21 +1,16 @@
-//! [`AntRecord`]: one AntMaze dataset record and its serialisation.
-//!
-//! Records are written as JSON lines ([`write_jsonl`]), one record per line,
-//! in index order; this is the one place that knows the on-disk form, so the
-//! MCAP writer of a later issue replaces only this module's writer.
-
-use std::io::Write;
+//! [`AntRecord`]: one AntMaze dataset record and its verified
+//! [`Demonstration`]s, as generation makes them; the episode writer
+//! (`crate::episode::AntEpisodes`) turns them into MCAP messages.
 
 use serde::{Deserialize, Serialize};
 use vtla::scene::SceneObject;
 
 use super::ant::{ACT_DIM, OBS_DIM};
-use super::error::Result;
 use super::tasks::Family;
 
 /// One verified demonstration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Demo {
+pub struct Demonstration {
     /// 513 observations (29 numbers, layout in [`super::ant`]).
     pub observations: Vec<[f64; OBS_DIM]>,
     /// 512 actions (MuJoCo actuator order).
@@ -39,8 +34,8 @@ pub struct AntRecord {
     pub seed: u64,
     /// Task family.
     pub family: Family,
-    /// Family code 0..4.
-    pub family_code: u32,
+    /// Family code 0..3.
+    pub family_code: u8,
     /// The formula in canonical text form; predicates are object labels `O<id>`.
     pub formula: String,
     /// The regions: id, role (target / key / door), disc centre and radius.
@@ -50,18 +45,5 @@ pub struct AntRecord {
     /// Final goal cell `[row, col]`.
     pub goal_cell: [usize; 2],
     /// Verified demonstrations (at least one).
-    pub demos: Vec<Demo>,
-}
-
-/// Writes `records` as JSON lines.
-pub fn write_jsonl<'a>(
-    mut out: impl Write,
-    records: impl IntoIterator<Item = &'a AntRecord>,
-) -> Result<()> {
-    for r in records {
-        serde_json::to_writer(&mut out, r)?;
-        out.write_all(b"\n")?;
-    }
-    out.flush()?;
-    Ok(())
+    pub demos: Vec<Demonstration>,
 }

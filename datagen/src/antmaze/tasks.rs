@@ -110,7 +110,7 @@ impl Family {
     }
 
     /// Numeric code 0..4.
-    pub fn code(self) -> u32 {
+    pub fn code(self) -> u8 {
         match self {
             Family::Reach => 0,
             Family::AndOr => 1,

@@ -223,7 +223,7 @@ impl AntEpisodes {
             start_ns: t0,
             end_ns: t0 + domain.window_ns(),
             family: serde_name(&rec.family),
-            family_code: rec.family_code,
+            family_code: u32::from(rec.family_code),
             formula: rec.formula.clone(),
             formula_json: formula.clone(),
             split: split_of(&fid).to_owned(),

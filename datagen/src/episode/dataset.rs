@@ -20,7 +20,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::Serialize;
 use vtla::episode::format::{Domain, FORMAT_VERSION, IndexEntry, split_of};
 
 use super::antmaze::AntEpisodes;
@@ -28,7 +27,7 @@ use super::check::check_episode_file;
 use super::config::*;
 use super::error::{Result, io};
 use super::index::*;
-use super::panda::{PandaEpisodes, StageTimes, serde_name};
+use super::panda::{PandaEpisodes, StageTimes};
 use super::writer::{EpisodeWriter, write_file};
 use crate::antmaze::{self, GenerateConfig, Maze};
 use crate::panda::{self, PandaSolver, Skeleton};
@@ -65,10 +64,6 @@ pub struct RunReport {
     pub complete: bool,
     /// The summary, when complete.
     pub summary: Option<Summary>,
-}
-
-fn failure_name<T: Serialize>(f: &T) -> String {
-    serde_name(f)
 }
 
 /// Generates (this shard of) the dataset of `cfg` into `dir`, in rayon's
@@ -201,9 +196,9 @@ pub fn generate(
                     &outcomes,
                     |o| TallyEntry {
                         index: o.index,
-                        family: o.family.code() as u8,
+                        family: o.family.code(),
                         demos: o.record.as_ref().map_or(0, |r| r.demos.len() as u64),
-                        failure: o.failure.as_ref().map(failure_name),
+                        failure: o.failure.map(antmaze::Failure::key),
                         rejected_scenes: 0,
                         rollouts: o.rollouts,
                     },
@@ -211,7 +206,7 @@ pub fn generate(
                     |r| Written {
                         index: r.index,
                         formula_id: formula_id(&r.formula),
-                        family: r.family_code,
+                        family: u32::from(r.family_code),
                         demos: r.demos.len() as u32,
                     },
                     |w, r, robot_ns| {

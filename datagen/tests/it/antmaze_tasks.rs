@@ -72,7 +72,7 @@ fn records_are_verified_and_well_formed() {
         let out = generate_record(&maze, &cfg, i);
         let Some(rec) = out.record else { continue };
         solved += 1;
-        assert_eq!(rec.family_code, (i % 4) as u32);
+        assert_eq!(rec.family_code, (i % 4) as u8);
         let f: Formula = rec.formula.parse().unwrap();
         assert_eq!(f.to_string(), rec.formula);
         let labels: Vec<String> = rec.objects.iter().map(|o| o.label()).collect();

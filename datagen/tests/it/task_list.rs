@@ -150,7 +150,7 @@ fn antmaze_listing_is_what_generation_plans() {
     let mut solved = 0;
     for l in &listed {
         let o = antmaze::generate_record(&maze, &cfg, l.index);
-        assert_eq!(u32::from(l.family_code), o.family.code());
+        assert_eq!(l.family_code, o.family.code());
         let Some(r) = o.record else { continue };
         solved += 1;
         assert_eq!(l.objects, r.objects);
