@@ -17,7 +17,7 @@
 //!   calibrations, token indices per view and grid), [`EpisodeImage`]s (PNG
 //!   bytes, [`EpisodeImage::decode`]), decoded `CameraCalibration`s, the
 //!   [`Demonstration`]s as arrays and the per-step robustness of demo 0.
-//! - [`format`]: topics, schemas, message types and the array codec shared
+//! - [`format`](mod@format): topics, schemas, message types and the array codec shared
 //!   with the writer in `vtla_datagen::episode`.
 //!
 //! Errors ([`EpisodeError`]) name the file and the byte offset of the bad

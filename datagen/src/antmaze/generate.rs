@@ -13,7 +13,7 @@
 //! already tried when the modes give one), fresh jitter and a fresh start, and
 //! are verified against the same formula. Every rollout is counted in the
 //! record's [`RolloutCounts`] (falls, stuck, missed goals, wall contacts),
-//! which `summary.json` adds up. [`generate`] runs records in parallel with
+//! which `summary.json` adds up. The dataset driver (`crate::episode::generate`) runs records in parallel with
 //! rayon; the output does not depend on the thread count.
 
 use rand::Rng;

@@ -113,7 +113,7 @@ impl PandaSolver {
     /// posture (IK itself ignores the obstacles; as for the warm start, a hand
     /// tilted away from an obstacle above is tried first), else
     /// [`GoalAccess::Blocked`] when every posture it finds, and every posture
-    /// of the wider search of [`Self::clear_postures`], touches an obstacle,
+    /// of the wider search of `clear_postures`, touches an obstacle,
     /// the table or the arm itself, else [`GoalAccess::Clear`]. Obstacles
     /// are [`GoalAccess::Clear`] (not goals). Deterministic: every draw comes
     /// from generators keyed by the target's position, so the answer is a
@@ -190,7 +190,7 @@ impl PandaSolver {
 
     /// Whether [`Self::unreachable_requirement`] is `Some`, computed lazily:
     /// targets are examined one at a time, the cheap IK check
-    /// ([`Self::first_access`]) of every target before the wide posture
+    /// (`first_access`) of every target before the wide posture
     /// search of any, and the answer is returned as soon as it is decided.
     /// `requires_one_of` is monotone (a formula that needs one of a set needs
     /// one of every superset), so the answer is decided once the targets
