@@ -24,12 +24,9 @@
 //! step around the current defaults.
 
 use cmaes::{CMAESOptions, DVector};
-use rand::Rng;
-use vtla_datagen::antmaze::astar::distances;
+use vtla_datagen::antmaze::astar::random_route;
 use vtla_datagen::antmaze::generate::{GOAL_TOLERANCE, start_position};
-use vtla_datagen::antmaze::{
-    Cell, Follower, FollowerParams, GaitParams, HORIZON, Maze, Rollout, SearchMode, plan,
-};
+use vtla_datagen::antmaze::{Cell, Follower, FollowerParams, GaitParams, HORIZON, Maze, Rollout};
 use vtla_datagen::seed::record_rng;
 
 /// Scaled search coordinates -> parameters (clamped to usable ranges).
@@ -69,35 +66,19 @@ type Route = (Vec<Cell>, [f64; 2], Vec<[f64; 2]>);
 /// The training routes.
 fn routes() -> Vec<Route> {
     let maze = Maze::large();
-    let free = maze.free_cells();
     (0..4)
-        .map(|k| {
+        .filter_map(|k| {
             let mut rng = record_rng(1000 + k, 0);
-            loop {
-                let a = free[rng.random_range(0..free.len())];
-                let d = distances(&maze, a);
-                let far: Vec<Cell> = free
-                    .iter()
-                    .copied()
-                    .filter(|c| d[c.0 * maze.cols() + c.1] == Some(12))
-                    .collect();
-                if far.is_empty() {
-                    continue;
-                }
-                let b = far[rng.random_range(0..far.len())];
-                let Some(route) = plan(&maze, a, b, &[], &SearchMode::default(), &mut rng) else {
-                    continue;
-                };
-                let wps = Follower::waypoints_for(
-                    &maze,
-                    &route,
-                    &[],
-                    FollowerParams::default().jitter,
-                    &mut rng,
-                );
-                let start = start_position(&maze, a, &mut rng);
-                break (route, start, wps);
-            }
+            let route = random_route(&maze, 12, 10_000, &mut rng)?;
+            let wps = Follower::waypoints_for(
+                &maze,
+                &route,
+                &[],
+                FollowerParams::default().jitter,
+                &mut rng,
+            );
+            let start = start_position(&maze, route[0], &mut rng);
+            Some((route, start, wps))
         })
         .collect()
 }

@@ -22,12 +22,10 @@
 use std::time::Instant;
 
 use image::{Rgb, RgbImage};
-use rand::Rng;
-use vtla_datagen::antmaze::astar::distances;
+use vtla_datagen::antmaze::astar::random_route;
 use vtla_datagen::antmaze::generate::{GOAL_TOLERANCE, start_position};
 use vtla_datagen::antmaze::{
-    Ant, Family, Follower, FollowerParams, Gait, GaitParams, HORIZON, Maze, Rollout, SearchMode,
-    TaskPlan, plan,
+    Ant, Family, Follower, FollowerParams, Gait, GaitParams, HORIZON, Maze, Rollout, TaskPlan,
 };
 use vtla_datagen::render::{LABEL_SCALE, draw_text, write_png};
 use vtla_datagen::seed::record_rng;
@@ -109,26 +107,16 @@ fn corridor() {
 
 fn routes_12() {
     let maze = Maze::large();
-    let free = maze.free_cells();
     let mut rng = record_rng(1, 0);
     let mut speeds = Vec::new();
     let (mut fell, mut stuck, mut missed, mut contact_runs, mut contact_steps) = (0, 0, 0, 0, 0);
     let mut turns_total = 0;
     while speeds.len() + missed + fell + stuck < 12 {
-        let a = free[rng.random_range(0..free.len())];
-        let d = distances(&maze, a);
-        let far: Vec<_> = free
-            .iter()
-            .copied()
-            .filter(|c| d[c.0 * maze.cols() + c.1] == Some(12))
-            .collect();
-        if far.is_empty() {
-            continue;
-        }
-        let b = far[rng.random_range(0..far.len())];
-        let Some(route) = plan(&maze, a, b, &[], &SearchMode::default(), &mut rng) else {
-            continue;
+        let Some(route) = random_route(&maze, 12, 10_000, &mut rng) else {
+            println!("12-move routes: none found");
+            return;
         };
+        let (a, b) = (route[0], route[route.len() - 1]);
         let turns = route
             .windows(3)
             .filter(|w| (w[0].0 == w[1].0) != (w[1].0 == w[2].0))

@@ -32,6 +32,7 @@ use vtla::scene::SceneObject;
 use vtla::stl::Formula;
 
 use crate::antmaze::{self, Maze, Structure, TaskPlan, tasks::Node};
+use crate::episode::serde_name;
 use crate::panda::{self, PandaSolver, SceneConfig, Skeleton};
 use crate::seed::record_rng;
 
@@ -95,13 +96,6 @@ impl TaskLine {
     }
 }
 
-/// The snake_case name serde gives a family.
-fn family_name<F: Serialize>(family: F) -> Option<String> {
-    serde_json::to_value(family)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_owned))
-}
-
 /// The sampled task of Panda record `index` of a dataset with `seed` and
 /// scene config `cfg`.
 pub fn panda_line(
@@ -115,7 +109,7 @@ pub fn panda_line(
     match panda::sample_record_task(solver, skeleton, cfg, &mut record_rng(seed, index)) {
         Ok(checked) => {
             let task = checked.task;
-            line.family = family_name(task.family);
+            line.family = Some(serde_name(&task.family));
             line.family_code = task.family.code();
             line.formula = Some(task.text());
             line.formula_id = Some(task.formula_id());
@@ -138,7 +132,7 @@ pub fn panda_line(
 pub fn antmaze_line(maze: &Maze, seed: u64, index: u64) -> TaskLine {
     let mut line = TaskLine::empty(index, Domain::Antmaze);
     let family = antmaze::Family::ALL[(index % 4) as usize];
-    line.family = family_name(family);
+    line.family = Some(serde_name(&family));
     line.family_code = family.code();
     match TaskPlan::sample(maze, family, &mut record_rng(seed, index)) {
         Some(plan) => {

@@ -335,10 +335,11 @@ impl CollisionModel {
     }
 
     /// The entries of [`Self::link_distances`] closer than `limit` (m), in
-    /// link order, without the queries that cannot be: a part whose bounding
-    /// sphere is `limit` or more from the obstacle's is skipped (its signed
-    /// distance, penetration included, is at least that far), which changes
-    /// neither which links are returned nor their closest points.
+    /// link order, without the queries that cannot be: a link all of whose
+    /// parts' bounding spheres are `limit` or more from the obstacle's is
+    /// skipped (its signed distance, penetration included, is at least that
+    /// far), which changes neither which links are returned nor their
+    /// closest points.
     pub fn link_distances_below(
         &self,
         frames: &[Pose],
@@ -348,27 +349,17 @@ impl CollisionModel {
         let (op, os) = obstacle.shape();
         let obs = os.compute_local_bounding_sphere();
         let oc = op * Point3::from(from_parry_vec(obs.center));
-        let mut out = Vec::new();
-        for (l, sph) in self.spheres.iter().enumerate() {
-            if self.exempt[l] {
-                continue;
-            }
+        let near = |l: usize| {
             let w = self.base * frames[l];
-            let mut best: Option<Proximity> = None;
-            for (part, (c, r)) in self.parts[l].iter().zip(sph) {
-                if (w * c - oc).norm() - r - obs.radius >= limit {
-                    continue;
-                }
-                let Some(c) = contact(&(w * part.local), &part.shape, &op, &os) else {
-                    continue;
-                };
-                if best.is_none_or(|b| c.dist < b.distance) {
-                    best = Some(Proximity::from_contact(l, &c));
-                }
-            }
-            out.extend(best.filter(|p| p.distance < limit));
-        }
-        out
+            self.spheres[l]
+                .iter()
+                .any(|(c, r)| (w * c - oc).norm() - r - obs.radius < limit)
+        };
+        (0..self.parts.len())
+            .filter(|&l| !self.exempt[l] && near(l))
+            .filter_map(|l| self.link_vs(frames, l, &op, &os))
+            .filter(|p| p.distance < limit)
+            .collect()
     }
 
     /// Closest approach of one link to `obstacle` (`None` when the link has no

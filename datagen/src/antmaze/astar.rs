@@ -207,6 +207,38 @@ pub fn plan(
     })
 }
 
+/// A route of exactly `moves` cell moves between two random free cells (the
+/// shortest-path distance; A* with the default mode gives the cells): a
+/// start drawn until some cell lies that far from it, then a goal among those
+/// cells. `None` after `tries` starts without one. For the speed
+/// measurements of `examples/antmaze_walk.rs` and the routes of
+/// `examples/antmaze_tune_gait.rs`.
+pub fn random_route<R: Rng>(
+    maze: &Maze,
+    moves: u32,
+    tries: usize,
+    rng: &mut R,
+) -> Option<Vec<Cell>> {
+    let free = maze.free_cells();
+    for _ in 0..tries {
+        let a = free[rng.random_range(0..free.len())];
+        let d = distances(maze, a);
+        let far: Vec<Cell> = free
+            .iter()
+            .copied()
+            .filter(|c| d[c.0 * maze.cols() + c.1] == Some(moves))
+            .collect();
+        if far.is_empty() {
+            continue;
+        }
+        let b = far[rng.random_range(0..far.len())];
+        if let Some(route) = plan(maze, a, b, &[], &SearchMode::default(), rng) {
+            return Some(route);
+        }
+    }
+    None
+}
+
 /// Breadth-first distances (in moves) from `start` to every cell, `None` where unreachable.
 pub fn distances(maze: &Maze, start: Cell) -> Vec<Option<u32>> {
     let n = maze.rows() * maze.cols();

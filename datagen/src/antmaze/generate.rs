@@ -93,10 +93,7 @@ impl Failure {
     /// name: `no_plan`, `missed_goal`, ...); the Panda counterpart is
     /// [`crate::panda::Failure::key`].
     pub fn key(self) -> String {
-        serde_json::to_value(self)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_owned))
-            .unwrap_or_default()
+        crate::episode::serde_name(&self)
     }
 }
 

@@ -11,7 +11,7 @@ use vtla::palette::Palette;
 
 use super::error::{EpisodeWriteError, Result, io};
 use super::writer::write_file;
-use crate::antmaze::{FollowerParams, GaitParams};
+use crate::antmaze::{FollowerParams, GaitParams, GenerateConfig};
 use crate::panda::PandaConfig;
 
 /// Which palettes are rendered.
@@ -134,6 +134,19 @@ impl Default for DatasetConfig {
 }
 
 impl DatasetConfig {
+    /// The AntMaze generator's settings of this dataset (`[antmaze]`, seed,
+    /// records).
+    pub fn antmaze_generate_config(&self) -> GenerateConfig {
+        GenerateConfig {
+            seed: self.seed,
+            records: self.records,
+            demos_per_record: self.antmaze.demos_per_record,
+            rollouts_per_record: self.antmaze.rollouts_per_record,
+            gait: self.antmaze.gait.clone(),
+            follower: self.antmaze.follower.clone(),
+        }
+    }
+
     /// Checks the versions and the range of every number (the first value
     /// out of range is an [`EpisodeWriteError::ConfigValue`] naming its key).
     pub fn validate(&self) -> Result<()> {

@@ -29,7 +29,7 @@ use super::error::{Result, io};
 use super::index::*;
 use super::panda::{PandaEpisodes, StageTimes};
 use super::writer::{EpisodeWriter, write_file};
-use crate::antmaze::{self, GenerateConfig, Maze};
+use crate::antmaze::{self, Maze};
 use crate::panda::{self, PandaSolver, Skeleton};
 use crate::summary::{RolloutCounts, Summary};
 use vtla::episode::formula_id;
@@ -177,14 +177,7 @@ pub fn generate(
                 let Some((maze, episodes)) = ant_state.as_mut() else {
                     continue;
                 };
-                let gcfg = GenerateConfig {
-                    seed: cfg.seed,
-                    records: cfg.records,
-                    demos_per_record: cfg.antmaze.demos_per_record,
-                    rollouts_per_record: cfg.antmaze.rollouts_per_record,
-                    gait: cfg.antmaze.gait.clone(),
-                    follower: cfg.antmaze.follower.clone(),
-                };
+                let gcfg = cfg.antmaze_generate_config();
                 let maze: &Maze = maze;
                 let outcomes = generate_timed(range.clone(), file.timing, progress, |i| {
                     let o = antmaze::generate_record(maze, &gcfg, i);

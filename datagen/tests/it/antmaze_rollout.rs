@@ -173,14 +173,7 @@ fn summary_json_counts_rollouts_and_wall_contacts() {
         assert!(json["rollouts"][key].is_u64(), "rollouts.{key} in {text}");
     }
     let maze = Maze::large();
-    let gcfg = GenerateConfig {
-        seed: cfg.seed,
-        records: cfg.records,
-        demos_per_record: cfg.antmaze.demos_per_record,
-        rollouts_per_record: cfg.antmaze.rollouts_per_record,
-        gait: cfg.antmaze.gait.clone(),
-        follower: cfg.antmaze.follower.clone(),
-    };
+    let gcfg = cfg.antmaze_generate_config();
     let mut want = RolloutCounts::default();
     for i in 0..cfg.records {
         want.add(&generate_record(&maze, &gcfg, i).rollouts);
