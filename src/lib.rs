@@ -25,6 +25,9 @@
 //!   Panda trajectory; [`eval::antmaze_robustness`]), and the signals files
 //!   and robustness output of `vtla-eval` ([`eval::SignalsFile`]).
 //!
+//! - [`exit`]: the exit status rule of every binary ([`exit::exit_status`],
+//!   [`exit::Refusal`]).
+//!
 //! - [`scene`]: identified scene objects ([`scene::SceneObject`]) shared by
 //!   samplers, task graphs and renderers.
 //!
@@ -35,6 +38,7 @@
 pub mod camera;
 pub mod episode;
 pub mod eval;
+pub mod exit;
 pub mod palette;
 pub mod robot;
 pub mod scene;

@@ -1,7 +1,7 @@
 // pinocchio FK+Jacobian timing in C++, for tools/bench-fk (which compiles it
 // against the headers and libraries of the `pin` wheel: pip install pin cmeel-eigen).
 // The `pin` wheel ships no urdfdom headers, so the model is built here from
-// the published Panda parameters (REFERENCE section 3, the same numbers as
+// the published Panda parameters (docs/reference.md section 3, the same numbers as
 // assets/panda/panda.urdf): 7 revolute-z joints, a body frame per link, and the
 // fixed frames panda_link8 (+0.107 z) and panda_hand (Rz(-pi/4)).
 // Usage: bench_fk_pinocchio

@@ -5,7 +5,7 @@ Run from the repository root (plain Python 3, no packages needed):
 
     python3 tools/panda_urdf.py            # writes assets/panda/panda.urdf
 
-Kinematics: the published Panda parameters (REFERENCE.md section 3; the same
+Kinematics: the published Panda parameters (docs/reference.md section 3; the same
 joint origins, axes and limits as franka_ros' panda.urdf.xacro). Geometry:
 capsules, cylinders and boxes fitted by hand to the extents of the franka_ros
 collision meshes (meshes/collision/link*.stl), for drawing. Visual geometry =

@@ -151,7 +151,7 @@ FORMULAS = [
 
 # ------------------------------------------------------------- reference (self-check)
 def reference(f, sig, T):
-    """Brute-force vtla semantics (REFERENCE.md section 1), all t."""
+    """Brute-force vtla semantics (docs/reference.md section 1), all t."""
     k = f[0]
     inf = math.inf
     if k == "pred":

@@ -13,6 +13,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use vtla::exit::Refusal;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -166,7 +167,11 @@ impl GenerateArgs {
 
 /// Runs dataset generation.
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
-    let (cfg, out) = args.resolve()?;
+    // Everything checked before generation is the input's fault (exit 2).
+    let (cfg, out) = args.resolve().map_err(Refusal::new)?;
+    episode::prepare(&out, &cfg)
+        .with_context(|| format!("preparing {}", out.display()))
+        .map_err(Refusal::new)?;
     let shard = args.shard.unwrap_or_default();
     let total: u64 = (0..cfg.files())
         .filter(|k| k % shard.count == shard.index)

@@ -9,20 +9,22 @@
 //!   ([`panda::PandaTask`]) and the verified expert solver
 //!   ([`panda::PandaSolver`]).
 //! - [`summary`]: `summary.json` of a dataset, shared by both domains.
-//! - [`antmaze`]: the AntMaze domain: maze, rapier3d ant, CPG gait, waypoint
-//!   follower, A* planner, four task families with calibrated, verified formulas.
+//! - [`antmaze`]: AntMaze tasks: A* planner, four task families with
+//!   calibrated formulas verified on rollouts of the simulated ant.
 //! - [`episode`]: MCAP episode writer, dataset driver (sharding, resume,
 //!   index); read back with [`vtla::episode`].
 //! - [`task_list`]: the sampled scene and task of every record, as
 //!   `datagen tasks` lists them (no solving, simulating or rendering).
 //! - [`seed`]: per-record RNGs, the determinism contract ([`seed::record_rng`]).
-//! - [`render`]: headless wgpu renderer (Panda camera views), AntMaze semantic
-//!   rasters and contact sheets; cameras and palettes come from `vtla`.
+//!
+//! The worlds themselves (the rapier ant, its gait and follower, and the
+//! headless wgpu renderer of the camera views and rasters) live in the
+//! simulation crate [`vtla_sim`], which the learning side uses too;
+//! [`antmaze`] re-exports the world's modules beside its task code.
 
 pub mod antmaze;
 pub mod episode;
 pub mod panda;
-pub mod render;
 pub mod seed;
 pub mod summary;
 pub mod task_list;

@@ -81,14 +81,22 @@ fn private_runtime_dir() -> Option<tempfile::TempDir> {
     Some(dir)
 }
 
+/// Whether `err` is a failure of the work (exit 1: I/O, MCAP, encoding or
+/// rendering while generating) rather than a refusal of the input (exit 2:
+/// every other error, e.g. a bad argument, config value, URDF or damaged
+/// file); see [`vtla::exit`].
+fn failed_at_work(err: &anyhow::Error) -> bool {
+    use vtla_datagen::episode::EpisodeWriteError as E;
+    err.chain().any(|e| {
+        matches!(
+            e.downcast_ref::<E>(),
+            Some(E::Io { .. } | E::Mcap { .. } | E::Encode { .. } | E::Render(_))
+        ) || e.is::<vtla_sim::render::RenderError>()
+    })
+}
+
 fn main() -> ExitCode {
     let _runtime_dir = private_runtime_dir();
     let args = Args::parse();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::from(2)
-        }
-    }
+    vtla::exit::exit_status(run(args), |e| !failed_at_work(e))
 }

@@ -33,6 +33,15 @@ pub enum LearnError {
         /// What is wrong.
         reason: String,
     },
+    /// An evaluation directory (`vtla-eval success --out`, the input of
+    /// `compare` and `report`) is inconsistent with the command or unreadable.
+    #[error("evaluation {path}: {reason}")]
+    Evaluation {
+        /// Evaluation directory.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// A checkpoint is unreadable or does not match the model.
     #[error("checkpoint {path}: {reason}")]
     Checkpoint {

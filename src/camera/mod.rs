@@ -1,5 +1,5 @@
 //! Camera models and the object-centre -> visual-token mapping used by the
-//! renderer (`vtla_datagen::render`) and by the grounding loss of the trainer.
+//! renderer (`vtla_sim::render`) and by the grounding loss of the trainer.
 //!
 //! Principal types:
 //! - [`PinholeCamera`]: an ideal (distortion-free) pinhole camera with

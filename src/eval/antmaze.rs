@@ -5,7 +5,7 @@
 //! The scored trace is the torso xy at steps `0..512` (the episode's `xy`
 //! array; step `t` is the observation before action `t`). Every predicate of
 //! the task's [`ApTable`] with an object is the region disc
-//! `h = 1 - ||xy - c||^2` ([`ANTMAZE_REGION_RADIUS`] = 1 m, REFERENCE
+//! `h = 1 - ||xy - c||^2` ([`ANTMAZE_REGION_RADIUS`] = 1 m, docs/reference.md
 //! section 2) around the object's centre.
 //!
 //! ```
@@ -26,7 +26,7 @@ use std::collections::BTreeMap;
 use crate::stl::predicate::disc;
 use crate::stl::{ApTable, Formula, Monitor};
 
-/// Radius (m) of an AntMaze region disc (REFERENCE section 2).
+/// Radius (m) of an AntMaze region disc (docs/reference.md section 2).
 pub const ANTMAZE_REGION_RADIUS: f64 = 1.0;
 
 /// Per-step predicate values of every predicate in `aps` on the torso path

@@ -9,7 +9,7 @@
 //!   an episode record.
 //! - [`antmaze_robustness`]: exact robustness of an AntMaze torso xy path
 //!   (region discs, [`antmaze_signals`]). Executing candidate actions in the
-//!   simulated ant lives with the ant, in `vtla_datagen::antmaze::execute`.
+//!   simulated ant lives with the ant, in `vtla_sim::antmaze::execute`.
 //! - [`SignalsFile`]: the JSON file of predicate signals read by
 //!   `vtla-eval robustness` (`{"traces": [{"<predicate>": [h(0), ...]}, ...]}`),
 //!   and [`robustness_json`] that writes results with infinities as strings.

@@ -4,7 +4,7 @@
 //!
 //! - **robustness** ([`PandaScorer::robustness`]): exact STL robustness of the
 //!   task formula from forward kinematics and the reference predicates
-//!   (REFERENCE section 2): goal `ap_type 0` = [`PandaGoal`] on the flange
+//!   (docs/reference.md section 2): goal `ap_type 0` = [`PandaGoal`] on the flange
 //!   (link8) and the link8 -> link7 axis, obstacle `ap_type 1` =
 //!   [`panda_obstacle`] on the flange. The predicates come from the task's
 //!   [`ApTable`] (name -> kind and object), so the scorer needs nothing but
@@ -50,7 +50,7 @@ use crate::scene::{ObjectRole, SceneObject};
 use crate::stl::predicate::{PandaGoal, panda_obstacle};
 use crate::stl::{ApTable, ApType, Formula, Monitor};
 
-/// Seconds per control step of a Panda trajectory (REFERENCE section 3).
+/// Seconds per control step of a Panda trajectory (docs/reference.md section 3).
 pub const PANDA_DT: f64 = 0.05;
 
 /// Controls per Panda trajectory (65 states).

@@ -53,7 +53,7 @@ impl Obstacle {
         )
     }
 
-    /// The Panda domain table (REFERENCE section 3): top at z = 0.62
+    /// The Panda domain table (docs/reference.md section 3): top at z = 0.62
     /// ([`PANDA_TABLE_Z`](super::PANDA_TABLE_Z)),
     /// x in [0, 0.9], y in [-0.75, 0.75], 5 cm thick.
     pub fn panda_table() -> Self {

@@ -1,5 +1,5 @@
 //! The Franka Panda of the Panda domain: [`Robot::panda`] and its constants
-//! (REFERENCE section 3).
+//! (docs/reference.md section 3).
 
 use std::collections::BTreeMap;
 
@@ -39,7 +39,7 @@ pub const PANDA_ARM_JOINTS: [&str; 7] = [
 /// Start configuration of every Panda record.
 pub const PANDA_Q0: [Real; 7] = [0.0, 0.0, 0.0, -2.0, 0.0, 1.867502, 0.0];
 
-/// Height of the Panda table top (m, world frame; REFERENCE section 3): the one
+/// Height of the Panda table top (m, world frame; docs/reference.md section 3): the one
 /// value the collision table ([`Obstacle::panda_table`](super::Obstacle::panda_table)),
 /// the scene sampler, the solver and the renderer use.
 pub const PANDA_TABLE_Z: Real = 0.62;

@@ -1,4 +1,4 @@
-//! Geometric predicates of the reference pipeline (REFERENCE section 2), each
+//! Geometric predicates of the reference pipeline (docs/reference.md section 2), each
 //! with its gradient with respect to the positions it reads.
 //!
 //! A predicate holds when its value `h > 0`. Positions are world-frame metres.

@@ -7,6 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod crate_floors;
 mod episode_format;
 mod robot_collision;
 mod robot_fk;

@@ -1,6 +1,6 @@
 //! Forward kinematics and Jacobians against pinocchio (golden file written by
 //! `tools/pinocchio_fk_golden.py`), finite differences and the hand-checkable
-//! reference point of REFERENCE section 3.
+//! reference point of docs/reference.md section 3.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -86,7 +86,7 @@ fn franka_ros_fk_matches_pinocchio() {
 
 #[test]
 fn reference_q0_puts_link8_at_published_point() {
-    // REFERENCE section 3: base at (0,0,0.6), q0 -> link8 at (0.5391, 0, 1.0465).
+    // docs/reference.md section 3: base at (0,0,0.6), q0 -> link8 at (0.5391, 0, 1.0465).
     // The figure is independent of our code and of pinocchio; it has 4 decimals.
     let robot = Robot::panda().unwrap();
     let chain = robot.panda_arm_chain().unwrap();

@@ -37,7 +37,7 @@ use super::tasks::{Family, TaskPlan};
 pub const GOAL_TOLERANCE: f64 = 0.35;
 
 /// Half-width of the uniform start noise around the start cell's centre,
-/// in x and in y (m; REFERENCE section 4).
+/// in x and in y (m; docs/reference.md section 4).
 pub const START_NOISE: f64 = 1.0;
 
 /// Generation settings.

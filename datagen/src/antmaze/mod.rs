@@ -15,9 +15,10 @@
 //!      driver (crate::episode) runs records in parallel and writes MCAP
 //! ```
 //!
-//! For evaluation, [`execute_actions`] replays a candidate's actions and
-//! [`follow_path`] tracks a candidate's xy path with the same follower and
-//! gait, both in the same ant from an episode's start state (execute.rs).
+//! The world itself (the maze map, the rapier ant, gait, follower, rollouts
+//! and the execution of a candidate for evaluation) lives in
+//! [`vtla_sim::antmaze`]; its modules are re-exported here under their own
+//! names, so `antmaze::ant`, `antmaze::Maze` etc. read as before.
 //!
 //! [`Maze`] holds the map and the frame (4 m cells, `x = 4(col+0.5) - 24`,
 //! `y = 18 - 4(row+0.5)` for the large maze). Every random choice of record `i`
@@ -33,23 +34,17 @@
 //! let path = plan(&maze, (1, 1), (1, 4), &[], &SearchMode::default(), &mut rng).unwrap();
 //! assert_eq!(path, vec![(1, 1), (1, 2), (1, 3), (1, 4)]);
 //! ```
-pub mod ant;
 pub mod astar;
 pub mod calibrate;
-pub mod error;
-pub mod execute;
-pub mod follower;
-pub mod gait;
 pub mod generate;
-pub mod maze;
 pub mod record;
-pub mod rollout;
 pub mod tasks;
 
-pub use ant::{ACT_DIM, Ant, OBS_DIM};
+pub use vtla_sim::antmaze::{ant, error, follower, gait, maze, rollout};
+
+pub use ant::{ACT_DIM, Ant, OBS_DIM, upright};
 pub use astar::{SearchMode, plan};
 pub use error::{AntMazeError, Result};
-pub use execute::{Execution, execute_actions, follow_path, upright};
 pub use follower::{Follower, FollowerParams};
 pub use gait::{Gait, GaitParams};
 pub use generate::{AntOutcome, Failure, GenerateConfig, generate_record, summarize};

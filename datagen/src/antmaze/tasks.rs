@@ -7,7 +7,7 @@
 //! must visit). The time intervals are *not* part of a plan: they are
 //! calibrated from the executed rollout ([`super::calibrate`]).
 //!
-//! Families and route limits (REFERENCE section 4, route lengths in cell
+//! Families and route limits (docs/reference.md section 4, route lengths in cell
 //! moves: a route of `n` cells, start included, has `n - 1` moves; choices
 //! where the reference is silent are documented here):
 //! - 0 reach: `F[ta,tb] Reach(g)`, with p = 0.5 a stay `F[ta,tb] G[0,td]

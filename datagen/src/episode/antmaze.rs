@@ -26,7 +26,7 @@ use super::writer::EpisodeWriter;
 use crate::antmaze::ant::LEG_SIGNS;
 use crate::antmaze::calibrate::{LAST_STEP, antmaze_aps};
 use crate::antmaze::{AntRecord, Maze};
-use crate::render::{MazeRaster, encode_png, episode_maze_raster, raster_rect};
+use vtla_sim::render::{MazeRaster, encode_png, episode_maze_raster, raster_rect};
 
 /// A capsule of radius 0.08 from the entity origin to `p`: a cylinder and two spheres.
 fn capsule(e: &mut foxglove::messages::SceneEntity, p: [f64; 3], col: foxglove::messages::Color) {

@@ -66,6 +66,16 @@ pub struct RunReport {
     pub summary: Option<Summary>,
 }
 
+/// The checks [`generate`] makes before any work: `cfg`'s ranges, the
+/// directory `dir` (made when missing) and its `dataset.toml` (written, or
+/// compared with `cfg` when resuming). Idempotent; the `datagen` binary calls
+/// it first so that a refusal is told apart from a failure during generation.
+pub fn prepare(dir: &Path, cfg: &DatasetConfig) -> Result<()> {
+    cfg.validate()?;
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    check_config(dir, cfg)
+}
+
 /// Generates (this shard of) the dataset of `cfg` into `dir`, in rayon's
 /// current pool, keeping files that already exist.
 pub fn generate(
@@ -74,9 +84,7 @@ pub fn generate(
     shard: Shard,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<RunReport> {
-    cfg.validate()?;
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    check_config(dir, cfg)?;
+    prepare(dir, cfg)?;
     let mut report = RunReport::default();
     let palettes = cfg.palette.palettes();
     let mut panda_state: Option<(PandaSolver, Skeleton, PandaEpisodes)> = None;

@@ -34,7 +34,7 @@ pub enum EpisodeWriteError {
     },
     /// Rendering failed.
     #[error(transparent)]
-    Render(#[from] crate::render::RenderError),
+    Render(#[from] vtla_sim::render::RenderError),
     /// Robot model failure (FK, URDF).
     #[error(transparent)]
     Robot(#[from] vtla::robot::RobotError),

@@ -37,7 +37,7 @@ pub use check::check_episode_file;
 pub use config::{
     AntSettings, DatasetConfig, GENERATOR_REVISION, PaletteChoice, Shard, read_config,
 };
-pub use dataset::{Progress, RunReport, generate};
+pub use dataset::{Progress, RunReport, generate, prepare};
 pub use error::{EpisodeWriteError, Result};
 pub use index::{FileIndex, FileTiming, TallyEntry, build_index, file_name};
 pub use panda::{GRIDS, PandaEpisodes, STEP_NS, StageTimes, serde_name};

@@ -23,7 +23,7 @@ use super::error::Result;
 use super::fox;
 use super::writer::EpisodeWriter;
 use crate::panda::{PandaRecord, panda_aps};
-use crate::render::{
+use vtla_sim::render::{
     PandaRenderer, TABLE_TOP_Z, TABLE_X, TABLE_Y, encode_png, episode_panda_renderer,
     panda_record_views,
 };

@@ -1,5 +1,5 @@
 //! The Panda tabletop domain: scene sampling ([`PandaScene`], [`SceneConfig`])
-//! and STL task sampling ([`PandaTask`], [`Family`]) following REFERENCE
+//! and STL task sampling ([`PandaTask`], [`Family`]) following docs/reference.md
 //! section 3.
 //!
 //! Data flow: `(seed, record)` -> [`crate::seed::record_rng`] -> task skeleton

@@ -32,7 +32,7 @@ pub enum SceneError {
     },
 }
 
-/// Distributions of the Panda scenes (REFERENCE section 3). Lengths in metres;
+/// Distributions of the Panda scenes (docs/reference.md section 3). Lengths in metres;
 /// the table top is at [`PANDA_TABLE_Z`] (not configurable: the collision
 /// table, the solver and the renderer use it too).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,6 @@
 //! [`PandaTask`]: one record's STL task: family, formula, scene and predicate table.
 //!
-//! Formula families (REFERENCE section 3; intervals are integer steps of a
+//! Formula families (docs/reference.md section 3; intervals are integer steps of a
 //! 64-step horizon, trajectories have 65 states):
 //! - 0 reach/stay: `F[ta,tb] goal`, `ta in [32,62]`, `tb in [ta+1,63]`; with
 //!   p = 0.5 the leaf is a stay `F[ta,tb] G[0,td] goal`, `td in [3,9]`.

@@ -1,6 +1,6 @@
 //! AntMaze plans at the reference's scale: route limits per family, the
 //! Panda family-1 and/or patterns up to depth 2, the key-door random walk,
-//! and the +-1 m start noise. The limits are REFERENCE section 4's numbers
+//! and the +-1 m start noise. The limits are docs/reference.md section 4's numbers
 //! (grid cells on the path, start included), written here independently of
 //! the generator's constants.
 
@@ -106,7 +106,7 @@ fn key_door_goal_is_a_random_walk_end_and_doors_follow_keys() {
 }
 
 /// The child patterns allowed at `depth` under an operator of type `is_and`
-/// (REFERENCE section 3, family 1): `r` a leaf, `_` a child of the opposite type.
+/// (docs/reference.md section 3, family 1): `r` a leaf, `_` a child of the opposite type.
 fn allowed(depth: usize, is_and: bool) -> &'static [&'static str] {
     match (depth, is_and) {
         (0, _) => &["r,r", "r,r,r", "_,r", "_,_"],

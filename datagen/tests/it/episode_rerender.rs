@@ -12,7 +12,7 @@ use vtla::episode::{Dataset, Episode};
 use vtla::palette::{Palette, UNIQUE};
 use vtla::scene::SceneObject;
 use vtla_datagen::episode::{DatasetConfig, PaletteChoice};
-use vtla_datagen::render::{EpisodeViews, RenderError};
+use vtla_sim::render::{EpisodeViews, RenderError};
 
 use crate::episode_roundtrip::{fast_panda, make};
 

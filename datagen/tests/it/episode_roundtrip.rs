@@ -11,7 +11,7 @@ use vtla::palette::Palette;
 use vtla::stl::TaskGraph;
 use vtla_datagen::episode::{self, DatasetConfig, PaletteChoice, Shard, panda_aps};
 use vtla_datagen::panda::{self, PandaSolver, Skeleton};
-use vtla_datagen::render::{PandaRenderConfig, PandaRenderer, TableScene};
+use vtla_sim::render::{PandaRenderConfig, PandaRenderer, TableScene};
 
 pub(crate) fn fast_panda(records: u64) -> DatasetConfig {
     let mut cfg = DatasetConfig {

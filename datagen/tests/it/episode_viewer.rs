@@ -1,5 +1,5 @@
 //! What a Foxglove-family viewer needs from the episode files and the shipped
-//! layouts (the viewer's rules are listed in `../shared/REFERENCE.md`
+//! layouts (the viewer's rules are listed in `docs/reference.md`
 //! section 7): every JSON schema the writer registers uses one plain `type`
 //! per field (no `const`, no type-less `enum`, no type lists, `array` with
 //! `items`), every JSON message fits its schema's types (so no infinities or
@@ -16,7 +16,7 @@ use vtla_datagen::antmaze::Maze;
 use vtla_datagen::episode::DatasetConfig;
 
 use super::episode_roundtrip::{fast_panda, make};
-use vtla_datagen::render::{TABLE_TOP_Z, TABLE_X, TABLE_Y};
+use vtla_sim::render::{TABLE_TOP_Z, TABLE_X, TABLE_Y};
 
 const PLAIN_TYPES: [&str; 6] = ["number", "integer", "string", "boolean", "object", "array"];
 

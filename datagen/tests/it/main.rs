@@ -9,8 +9,6 @@
 
 mod antmaze_astar;
 mod antmaze_determinism;
-mod antmaze_follower;
-mod antmaze_observation;
 mod antmaze_rollout;
 mod antmaze_routes;
 mod antmaze_tasks;
@@ -25,7 +23,6 @@ mod eval_scorers;
 mod panda_solver;
 mod panda_tasks;
 mod render_images;
-mod render_projection;
 mod robot_cli;
 #[path = "../../../tests/it/shared.rs"]
 mod shared;

@@ -89,7 +89,7 @@ fn written_demonstrations_reverify_and_threads_do_not_matter() {
             assert_eq!(d.q.len(), STEPS + 1);
             assert_eq!(d.u.len(), STEPS);
             assert_eq!(d.q[0], PANDA_Q0);
-            // Joint limits as published (REFERENCE section 3).
+            // Joint limits as published (docs/reference.md section 3).
             let lower = [
                 -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
             ];

@@ -221,7 +221,7 @@ fn scenes_obey_placement_rules() {
 #[test]
 fn q0_skeleton_matches_reference_flange() {
     let s = Skeleton::panda_q0().unwrap();
-    // REFERENCE: link8 at (0.5391, 0, 1.0465) at q0 with the base at (0, 0, 0.6).
+    // docs/reference.md section 3: link8 at (0.5391, 0, 1.0465) at q0 with the base at (0, 0, 0.6).
     let link8 = s.points[9 - 1];
     assert!(
         (link8 - Vector3::new(0.5391, 0.0, 1.0465)).norm() < 1e-3,

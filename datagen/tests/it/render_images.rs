@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 use image::RgbImage;
 use vtla::palette::Palette;
 use vtla::scene::{ObjectRole, SceneObject, Shape};
-use vtla_datagen::antmaze::Maze;
-use vtla_datagen::render::{
+use vtla_sim::antmaze::Maze;
+use vtla_sim::render::{
     DemoScene, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, TableScene, encode_png,
 };
 
@@ -166,7 +166,7 @@ fn fixed_seed_renders_are_byte_identical() {
 
 #[test]
 fn render_command_writes_contact_sheets() {
-    use vtla_datagen::render::{LINE_HEIGHT, SHEET_GAP};
+    use vtla_sim::render::{LINE_HEIGHT, SHEET_GAP};
     let dir = std::env::temp_dir().join(format!("vtla-render-cmd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for domain in ["panda", "antmaze"] {

@@ -48,7 +48,7 @@ fn fk_json_puts_link8_at_the_published_point() {
     assert_eq!(frames.len(), 2);
     let m = frames["panda_link8"][0].as_array().unwrap();
     assert_eq!(m.len(), 16);
-    // REFERENCE section 3: (0.5391, 0, 1.0465) with the base at z 0.6; FK is in the root frame.
+    // docs/reference.md section 3: (0.5391, 0, 1.0465) with the base at z 0.6; FK is in the root frame.
     let (x, y, z) = (
         m[3].as_f64().unwrap(),
         m[7].as_f64().unwrap(),

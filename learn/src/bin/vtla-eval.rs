@@ -8,16 +8,16 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args as ClapArgs, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vtla::episode::Dataset;
 use vtla::eval::{SignalsFile, robustness_json};
 use vtla::stl::{Formula, Monitor, SmoothMonitor, SmoothWorkspace};
 use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
+use vtla_learn::cli::{self, Progress as Bar};
 use vtla_learn::{DeviceChoice, Generator};
 
 /// Evaluate trained Vision-TL-Action runs and score trajectories against STL tasks.
 ///
-/// The protocol (REFERENCE section 6): fixed task sets (`tasks`), Success@K
+/// The protocol (docs/reference.md section 6): fixed task sets (`tasks`), Success@K
 /// from one candidate sequence per task and seed with nested prefixes
 /// (`success`), paired effects with task-bootstrap intervals (`compare`),
 /// interventions without retraining (`success --intervention`), the
@@ -32,7 +32,8 @@ use vtla_learn::{DeviceChoice, Generator};
 ///   vtla-eval grounding --run runs/panda --baseline runs/panda-fusion --data data/panda --tasks holdout --out eval/ground
 ///   vtla-eval report --out docs/results/panda eval/panda eval/panda-fusion eval/panda-oracle
 #[derive(Debug, Parser)]
-#[command(name = "vtla-eval", version, verbatim_doc_comment)]
+// `term_width = 0`: help is not re-wrapped, so the examples stay one pasteable line each.
+#[command(name = "vtla-eval", version, verbatim_doc_comment, term_width = 0)]
 struct Args {
     #[command(subcommand)]
     command: Command,
@@ -279,13 +280,12 @@ fn robustness(
     Ok(())
 }
 
-fn bar(total: u64, done: u64, msg: &str) -> ProgressBar {
-    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
-    if let Ok(style) =
-        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}]")
-    {
-        pb.set_style(style);
-    }
+fn bar(total: u64, done: u64, msg: &str) -> Bar {
+    let mut pb = Bar::new(
+        total,
+        msg,
+        "{msg} {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}]",
+    );
     pb.set_position(done);
     pb.set_message(msg.to_owned());
     pb
@@ -342,7 +342,7 @@ fn success(a: &SuccessArgs) -> Result<()> {
         anyhow::ensure!(t >= 1, "--threads {t}: must be >= 1");
         tch::set_num_threads(t);
     }
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = cli::resolve_device(a.device)?;
     let opts = SuccessOptions {
         run: a.run.clone(),
         data: a.data.clone(),
@@ -357,8 +357,8 @@ fn success(a: &SuccessArgs) -> Result<()> {
         intervention: a.intervention,
         strict: a.strict,
     };
-    let mut pb: Option<ProgressBar> = None;
-    let mut views = vtla_datagen::render::EpisodeViews::new();
+    let mut pb: Option<Bar> = None;
+    let mut views = vtla_sim::render::EpisodeViews::new();
     let renderer: Option<&mut dyn eval::ViewRenderer> = matches!(
         a.intervention,
         Intervention::ColourPerm | Intervention::JointPerm
@@ -369,7 +369,7 @@ fn success(a: &SuccessArgs) -> Result<()> {
             pb = Some(bar(total as u64, done as u64, "tasks x seeds"));
         }
         Progress::Finished(r) => {
-            if let Some(pb) = &pb {
+            if let Some(pb) = &mut pb {
                 pb.inc(1);
                 pb.set_message(format!(
                     "record {} seed {}: {}",
@@ -386,7 +386,7 @@ fn success(a: &SuccessArgs) -> Result<()> {
     })
     .with_context(|| format!("evaluating {} into {}", a.run.display(), a.out.display()))?;
     if let Some(pb) = pb {
-        pb.finish_and_clear();
+        pb.finish();
     }
     let summary = Summary::new(&spec, &results);
     summary.write(&a.out, &machine(device))?;
@@ -408,7 +408,7 @@ fn compare(a: &Path, b: &Path, out: Option<&Path>) -> Result<()> {
 }
 
 fn grounding(a: &GroundingArgs) -> Result<()> {
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = cli::resolve_device(a.device)?;
     let (g, _) =
         Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let base = a
@@ -421,7 +421,7 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
     let id = vtla_learn::train::dataset_id(&a.data)?;
     let tasks = eval::select(&ds, &id, a.set.set, a.set.sizes())?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let pb = bar(tasks.len() as u64, 0, "auditing");
+    let mut pb = bar(tasks.len() as u64, 0, "auditing");
     let (mut main, mut other) = (Vec::new(), Vec::new());
     for t in &tasks {
         let ep = ds.record(t.key.record)?;
@@ -431,7 +431,7 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
         }
         pb.inc(1);
     }
-    pb.finish_and_clear();
+    pb.finish();
     let mut lines = String::new();
     for t in &main {
         lines.push_str(&serde_json::to_string(t)?);
@@ -649,12 +649,5 @@ fn run(args: Args) -> Result<()> {
 
 fn main() -> ExitCode {
     vtla_learn::init_logging("warn");
-    let args = Args::parse();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::from(2)
-        }
-    }
+    cli::exit_status(run(Args::parse()))
 }

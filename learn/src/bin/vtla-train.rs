@@ -6,11 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vtla::episode::Dataset;
 use vtla_learn::config::{ModelKind, Preset, RunConfig};
 use vtla_learn::data::TensorCache;
 use vtla_learn::train::{self, Event, TrainOptions, cache_spec};
+use vtla_learn::cli::{self, Progress};
 use vtla_learn::{DeviceChoice, Generator};
 
 /// Train Vision-TL-Action models and their baselines from datagen episodes.
@@ -31,6 +31,7 @@ use vtla_learn::{DeviceChoice, Generator};
     name = "vtla-train",
     version,
     verbatim_doc_comment,
+    term_width = 0,
     args_conflicts_with_subcommands = true
 )]
 struct Cli {
@@ -78,7 +79,8 @@ struct TrainArgs {
     /// Model: vtla (the paper's), oracle (exact geometry, no images) or fusion.
     #[arg(long, value_enum, default_value = "vtla")]
     model: ModelKind,
-    /// Length of the main stage in optimiser steps (other stages keep theirs).
+    /// Length of the main stage in optimiser steps; the later stages keep
+    /// theirs (the run prints the breakdown first, e.g. `main 30 + adapt 4`).
     #[arg(long, conflicts_with = "epochs")]
     steps: Option<u64>,
     /// Length of the main stage in epochs.
@@ -131,13 +133,7 @@ fn main() -> ExitCode {
         Some(Command::Plot(a)) => plot(&a),
         None => run_train(&cli.train),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    cli::exit_status(result)
 }
 
 fn resolve(a: &TrainArgs, data: &Path) -> Result<RunConfig> {
@@ -166,20 +162,12 @@ fn resolve(a: &TrainArgs, data: &Path) -> Result<RunConfig> {
     Ok(cfg)
 }
 
-fn bar(total: u64, template: &str) -> ProgressBar {
-    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
-    if let Ok(style) = ProgressStyle::with_template(template) {
-        pb.set_style(style);
-    }
-    pb
-}
-
 fn run_train(a: &TrainArgs) -> Result<()> {
     let (Some(data), Some(out)) = (&a.data, &a.out) else {
         bail!("--data DIR and --out RUN are required (see --help)");
     };
     let config = resolve(a, data)?;
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = cli::resolve_device(a.device)?;
     tracing::info!(
         "training {} ({:?} preset) on {} with {device:?} into {}",
         config.model.kind.name(),
@@ -194,13 +182,14 @@ fn run_train(a: &TrainArgs) -> Result<()> {
         device,
         stop_after: a.stop_after,
     };
-    let mut decode: Option<ProgressBar> = None;
-    let mut steps: Option<ProgressBar> = None;
+    let mut decode: Option<Progress> = None;
+    let mut steps: Option<Progress> = None;
     let summary = train::train(&opts, &mut |ev| match ev {
         Event::Decoding(done, total) => {
             let pb = decode.get_or_insert_with(|| {
-                bar(
+                Progress::new(
                     total as u64,
+                    "decoding episodes",
                     "decoding episodes {bar:30} {pos}/{len} [{elapsed_precise}<{eta_precise}]",
                 )
             });
@@ -208,17 +197,18 @@ fn run_train(a: &TrainArgs) -> Result<()> {
         }
         Event::Start { step, total } => {
             if let Some(pb) = decode.take() {
-                pb.finish_and_clear();
+                pb.finish();
             }
-            let pb = bar(
+            let mut pb = Progress::new(
                 total,
+                "training steps",
                 "{msg} {bar:30} {pos}/{len} steps [{elapsed_precise}<{eta_precise}]",
             );
             pb.set_position(step);
             steps = Some(pb);
         }
         Event::Step(m) => {
-            if let Some(pb) = &steps {
+            if let Some(pb) = &mut steps {
                 pb.set_position(m.step);
                 pb.set_message(format!(
                     "{} flow {:.4} ground {:.3} lr {:.1e}",
@@ -233,13 +223,13 @@ fn run_train(a: &TrainArgs) -> Result<()> {
                 .unwrap_or_default();
             let line = format!("step {}: val flow {:.4}{hit}", e.step, e.val_flow_loss);
             match &steps {
-                Some(pb) => pb.println(line),
+                Some(pb) => pb.println(&line),
                 None => eprintln!("{line}"),
             }
         }
     })?;
     if let Some(pb) = steps {
-        pb.finish_and_clear();
+        pb.finish();
     }
     if summary.last_flow_loss.is_nan() {
         // Nothing was trained by this invocation (a finished run, or --stop-after 0).
@@ -262,7 +252,7 @@ fn run_train(a: &TrainArgs) -> Result<()> {
 }
 
 fn sample(a: &SampleArgs) -> Result<()> {
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = cli::resolve_device(a.device)?;
     let (g, _) =
         Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let cache = TensorCache::open(&a.data, &cache_spec(&g.config), &|_, _| {})

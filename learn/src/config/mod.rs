@@ -3,7 +3,7 @@
 //! defaults, or `small`), the dataset's domain, an optional TOML file and the
 //! command line, then written to `RUN/config.toml`.
 //!
-//! The defaults are the paper's (REFERENCE section 5): `d` 256, GCN 256
+//! The defaults are the paper's (docs/reference.md section 5): `d` 256, GCN 256
 //! wide, `d_obj` 32, 2 fusion layers of 4 heads, U-Net base 64 with mults
 //! (1,2,4,8) Panda / (1,2,4,16) AntMaze, Adam 5e-4 cosine to 5e-5, batch
 //! 256 / 128, `lambda_g` 0.003 / 0.002, normalisation scale 0.9 / 2.5 (per
@@ -476,3 +476,6 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,4 +1,4 @@
-//! [`compare`]: the paired effect of two evaluations per budget (REFERENCE
+//! [`compare`]: the paired effect of two evaluations per budget (docs/reference.md
 //! section 6): average the seeds within each task, take the per-task
 //! difference A - B, bootstrap the tasks 20,000 times for a 95% interval, and
 //! give the two-sided sign-flip p-value beside it. The two evaluations must
@@ -171,7 +171,7 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
     let (lb, rb, kb) = load(b)?;
     let la = format!("{la} [{}]", a.display());
     let lb = format!("{lb} [{}]", b.display());
-    paired((&la, &ra, &ka), (&lb, &rb, &kb)).map_err(|e| LearnError::Run {
+    paired((&la, &ra, &ka), (&lb, &rb, &kb)).map_err(|e| LearnError::Evaluation {
         path: a.to_owned(),
         reason: e.to_string(),
     })

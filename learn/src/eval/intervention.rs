@@ -57,15 +57,17 @@ pub enum Intervention {
 }
 
 /// The names `FromStr` accepts, for messages.
-pub const NAMES: &str = "dual, custom-only, birds-eye-only, map-only, targets-only, zero-images, id-swap, colour-perm, id-perm, joint-perm, branches-K";
+pub const NAMES: &str = "dual, custom-only, birds-eye-only, map-only, targets-only, first-view-only, second-view-only, zero-images, id-swap, colour-perm, id-perm, joint-perm, branches-K";
 
 impl FromStr for Intervention {
     type Err = String;
     fn from_str(s: &str) -> Result<Intervention, String> {
         Ok(match s {
             "dual" | "none" => Intervention::Dual,
-            "custom-only" | "map-only" => Intervention::FirstViewOnly,
-            "birds-eye-only" | "targets-only" => Intervention::SecondViewOnly,
+            "first-view-only" | "custom-only" | "map-only" => Intervention::FirstViewOnly,
+            "second-view-only" | "birds-eye-only" | "targets-only" => {
+                Intervention::SecondViewOnly
+            }
             "zero-images" => Intervention::ZeroImages,
             "id-swap" => Intervention::IdSwap,
             "colour-perm" | "color-perm" => Intervention::ColourPerm,
@@ -151,7 +153,7 @@ pub trait ViewRenderer {
 }
 
 /// Datagen's renderer: re-renders exactly as the episode writer did.
-impl ViewRenderer for vtla_datagen::render::EpisodeViews {
+impl ViewRenderer for vtla_sim::render::EpisodeViews {
     fn render(
         &mut self,
         ep: &Episode,
@@ -330,3 +332,7 @@ pub fn apply<'r>(
         }
     }
 }
+
+#[cfg(test)]
+#[path = "intervention_tests.rs"]
+mod tests;

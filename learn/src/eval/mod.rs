@@ -1,4 +1,4 @@
-//! The evaluation protocol of `vtla-eval` (REFERENCE section 6).
+//! The evaluation protocol of `vtla-eval` (docs/reference.md section 6).
 //!
 //! Data flow: a dataset's index -> [`TaskSet`] selection ([`select`]) ->
 //! per task and seed, the episode (possibly changed by an [`Intervention`])

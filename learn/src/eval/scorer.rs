@@ -22,7 +22,7 @@ use crate::error::{LearnError, Result};
 pub struct TaskScorer {
     domain: Domain,
     panda: Option<PandaScorer>,
-    maze: vtla_datagen::antmaze::Maze,
+    maze: vtla_sim::antmaze::Maze,
 }
 
 /// One task as the scorer needs it.
@@ -51,7 +51,7 @@ impl TaskScorer {
         Ok(TaskScorer {
             domain,
             panda,
-            maze: vtla_datagen::antmaze::Maze::large(),
+            maze: vtla_sim::antmaze::Maze::large(),
         })
     }
 
@@ -103,7 +103,7 @@ impl TaskScorer {
     ///   datagen's demonstrations pass).
     /// - AntMaze: the candidate's 512 actions, executed open loop in the
     ///   rapier ant from the task's start state
-    ///   ([`vtla_datagen::antmaze::execute_actions`]), keep the torso upright
+    ///   ([`vtla_sim::antmaze::execute_actions`]), keep the torso upright
     ///   and the executed path satisfies the formula.
     ///
     /// Open-loop execution is chaotic: measured on a stored demonstration,
@@ -145,7 +145,7 @@ impl TaskScorer {
         else {
             return false;
         };
-        match vtla_datagen::antmaze::execute_actions(&self.maze, &start, actions) {
+        match vtla_sim::antmaze::execute_actions(&self.maze, &start, actions) {
             Ok(run) => run.upright() && antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0,
             Err(_) => false,
         }

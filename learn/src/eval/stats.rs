@@ -1,4 +1,4 @@
-//! Task-level statistics of the protocol (REFERENCE section 6): the
+//! Task-level statistics of the protocol (docs/reference.md section 6): the
 //! percentile bootstrap of a mean over tasks and the two-sided sign-flip
 //! (randomisation) test of a paired mean, both with fixed-seed ChaCha draws so
 //! a report is reproducible.

@@ -1,5 +1,5 @@
 //! [`run_success`]: Success@K of one trained run on a fixed task set
-//! (REFERENCE section 6), written to an output directory that resumes.
+//! (docs/reference.md section 6), written to an output directory that resumes.
 //!
 //! Per task and sampling seed the model draws one candidate sequence of
 //! `max K` ([`crate::Generator::sample_input`], noise keyed by
@@ -186,8 +186,16 @@ pub enum Progress<'a> {
     Finished(&'a TaskResult),
 }
 
+/// An argument the evaluation refuses.
+fn bad_arg(reason: String) -> LearnError {
+    LearnError::Config {
+        origin: "command line".into(),
+        reason,
+    }
+}
+
 fn bad_out(out: &Path, reason: String) -> LearnError {
-    LearnError::Run {
+    LearnError::Evaluation {
         path: out.to_owned(),
         reason,
     }
@@ -259,35 +267,29 @@ pub fn run_success<'r>(
     let (mut g, ck) = Generator::load(&opts.run, opts.device)?;
     if let Some(b) = opts.sample_batch {
         if b < 1 {
-            return Err(bad_out(
-                &opts.out,
-                format!("--sample-batch {b}: must be >= 1"),
-            ));
+            return Err(bad_arg(format!("--sample-batch {b}: must be >= 1")));
         }
         g.config.train.sample_batch = b;
     }
     let ds = Dataset::open(&opts.data)?;
     let domain = ds.index().domain;
     if domain != g.config.domain {
-        return Err(bad_out(
-            &opts.out,
-            format!(
-                "run {} was trained on {:?}, dataset {} is {:?}",
-                opts.run.display(),
-                g.config.domain,
-                opts.data.display(),
-                domain
-            ),
-        ));
+        return Err(bad_arg(format!(
+            "run {} was trained on {:?}, dataset {} is {:?}",
+            opts.run.display(),
+            g.config.domain,
+            opts.data.display(),
+            domain
+        )));
     }
     let mut ks = opts.ks.clone().unwrap_or_else(|| default_ks(domain));
     ks.sort_unstable();
     ks.dedup();
     if ks.first().is_none_or(|&k| k == 0) {
-        return Err(bad_out(&opts.out, "--k needs budgets >= 1".into()));
+        return Err(bad_arg("--k needs budgets >= 1".into()));
     }
     if opts.seeds.is_empty() {
-        return Err(bad_out(&opts.out, "--seeds needs at least one seed".into()));
+        return Err(bad_arg("--seeds needs at least one seed".into()));
     }
     let did = dataset_id(&opts.data)?;
     let tasks =
@@ -519,3 +521,7 @@ fn evaluate_task<'r>(
         best_trajectory,
     })
 }
+
+#[cfg(test)]
+#[path = "success_tests.rs"]
+mod tests;

@@ -145,7 +145,7 @@ impl Summary {
     /// Writes `summary.json`, `success.png` and `report.md` into `out`.
     /// `machine` names the hardware (CPU model / GPU) for the runtime line.
     pub fn write(&self, out: &Path, machine: &str) -> Result<()> {
-        let json = serde_json::to_string_pretty(self).map_err(|e| LearnError::Run {
+        let json = serde_json::to_string_pretty(self).map_err(|e| LearnError::Evaluation {
             path: out.to_owned(),
             reason: e.to_string(),
         })?;

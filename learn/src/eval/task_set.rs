@@ -1,4 +1,4 @@
-//! [`TaskSet`]: the fixed evaluation task sets of the protocol (REFERENCE
+//! [`TaskSet`]: the fixed evaluation task sets of the protocol (docs/reference.md
 //! section 6), chosen from a dataset's index alone, so every run and every
 //! machine evaluates the same tasks.
 //!

@@ -2,7 +2,7 @@
 //! predicts the flow-matching velocity, conditioned on an embedding of the
 //! flow time and of the task condition `c`.
 //!
-//! Layout (REFERENCE section 5): `levels = mults.len()`; level `i` has
+//! Layout (docs/reference.md section 5): `levels = mults.len()`; level `i` has
 //! `base * mults[i]` channels, two [`ResidualTemporalBlock`]s, a residual
 //! pre-normed [`LinearAttention`], and (except the last level) a down-sampling
 //! `Conv1d(k3, s2)`. The middle has block, attention, block. The up path

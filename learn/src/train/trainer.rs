@@ -150,6 +150,18 @@ pub fn cache_spec(cfg: &RunConfig) -> CacheSpec {
     }
 }
 
+/// `main 30 + adapt 4`: each stage's name and length, as the run prints it
+/// before training (`--steps` sets the main stage; the others keep theirs).
+pub fn stage_breakdown(cfg: &RunConfig, lens: &[u64]) -> String {
+    cfg.train
+        .stages
+        .iter()
+        .zip(lens)
+        .map(|(s, n)| format!("{} {n}", s.name))
+        .collect::<Vec<_>>()
+        .join(" + ")
+}
+
 /// Steps of each stage for `n_train` training demonstrations.
 pub fn stage_steps(cfg: &RunConfig, n_train: usize) -> Vec<u64> {
     let per_epoch = (n_train as f64 / cfg.train.batch_size as f64).max(1.0);
@@ -350,6 +362,7 @@ pub fn train_with_cache(
     let lens = stage_steps(cfg, train_demos.len());
     let total: u64 = lens.iter().sum();
     let stop = opts.stop_after.unwrap_or(total).min(total);
+    tracing::info!("{total} optimiser steps: {}", stage_breakdown(cfg, &lens));
     on_event(Event::Start { step, total });
     let mut metrics = std::fs::OpenOptions::new()
         .create(true)
@@ -487,3 +500,7 @@ pub fn evaluate(
         val_hit5: (count > 0).then(|| hits / count as f64),
     }
 }
+
+#[cfg(test)]
+#[path = "trainer_tests.rs"]
+mod tests;

@@ -347,7 +347,7 @@ fn interventions_change_exactly_the_inputs_they_name() {
     // With datagen's renderer: colour-only changes the images and not the
     // graph; joint changes both, with the same images as colour-only (one
     // permutation per seed and record) and the same graph as id-only.
-    let mut views = vtla_datagen::render::EpisodeViews::new();
+    let mut views = vtla_sim::render::EpisodeViews::new();
     let mut with = |iv| {
         eval::model_input(
             &g,

@@ -1,12 +1,12 @@
 //! Throughput check of the Panda renderer: renders `N` placeholder records
 //! (both 128 x 128 views, PNG-encoded) and prints frames per second.
 //!
-//! `cargo run --release -p vtla-datagen --example render_fps -- 500`
+//! `cargo run --release -p vtla-sim --example render_fps -- 500`
 //! Wrap it in `time` to see CPU seconds per frame on a loaded machine.
 
 use std::time::Instant;
 
-use vtla_datagen::render::{DemoScene, PandaRenderConfig, PandaRenderer, TableScene, encode_png};
+use vtla_sim::render::{DemoScene, PandaRenderConfig, PandaRenderer, TableScene, encode_png};
 
 fn main() -> anyhow::Result<()> {
     let n: u64 = std::env::args().nth(1).map_or(Ok(300), |a| a.parse())?;

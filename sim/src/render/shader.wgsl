@@ -1,4 +1,4 @@
-// Lambert shading of instanced meshes (vtla_datagen::render::Renderer).
+// Lambert shading of instanced meshes (vtla_sim::render::Renderer).
 // Colour = albedo * (ambient + (1 - ambient) * max(n . l, 0)), with the normal
 // turned towards the camera (mesh winding does not matter); unlit items
 // (colour.a == 0) keep their albedo.

@@ -101,6 +101,30 @@ pub const ANKLE_SIGN: [f64; 4] = [1.0, -1.0, -1.0, 1.0];
 /// For action index `i`, the joint index (qpos order) it drives.
 pub const ACTUATOR_ORDER: [usize; ACT_DIM] = [6, 7, 0, 1, 2, 3, 4, 5];
 
+/// Lowest torso height (m) of an upright ant: 5 cm above the height at which
+/// the torso sphere ([`TORSO_RADIUS`]) lies on the floor. The ant stands at
+/// 0.57 m.
+pub const MIN_TORSO_Z: f64 = TORSO_RADIUS + 0.05;
+
+/// Whether observation `obs` is an upright ant: torso above [`MIN_TORSO_Z`]
+/// and the torso's up axis pointing above the horizontal: `up_z = 1 -
+/// 2 (x^2 + y^2)` of the quaternion at indices 3..7 is positive (a flipped
+/// ant has it negative).
+pub fn upright(obs: &[f64; OBS_DIM]) -> bool {
+    let (x, y) = (obs[4], obs[5]);
+    let up_z = 1.0 - 2.0 * (x * x + y * y);
+    obs[2] > MIN_TORSO_Z && up_z > 0.0
+}
+
+/// Torso xy of each observation in `observations`. The episode alignment
+/// (observation `t` is the state before action `t`) takes observations
+/// `0..n` for `n` actions: [`super::Rollout::xy`] and
+/// [`super::Execution::xy`] both do.
+pub fn torso_xy(observations: &[[f64; OBS_DIM]]) -> Vec<[f64; 2]> {
+    observations.iter().map(|o| [o[0], o[1]]).collect()
+}
+
+
 /// The simulated ant and its world (floor + optional maze walls).
 pub struct Ant {
     world: PhysicsWorld,
@@ -434,5 +458,32 @@ impl Ant {
             .filter_map(|h| self.world.bodies.get(h))
             .map(|b| b.mass())
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Identity quaternion at 0.57 m: upright; upside down (180 degrees
+    /// about x: w = 0, x = 1): up_z = -1; lying at 0.26 m: too low.
+    #[test]
+    fn upright_reads_height_and_up_axis() {
+        let mut o = [0.0; OBS_DIM];
+        o[2] = 0.57;
+        o[3] = 1.0;
+        assert!(upright(&o));
+        let mut flipped = o;
+        flipped[3] = 0.0;
+        flipped[4] = 1.0;
+        assert!(!upright(&flipped));
+        // 60 degrees about y: up_z = cos 60 = 0.5, still upright.
+        let mut tilted = o;
+        tilted[3] = 30f64.to_radians().cos();
+        tilted[5] = 30f64.to_radians().sin();
+        assert!(upright(&tilted));
+        let mut low = o;
+        low[2] = 0.26;
+        assert!(!upright(&low));
     }
 }

@@ -1,7 +1,7 @@
 //! Waypoint follower: the 0.45 m switch, the heading, corner cutting,
 //! braking before the goal, and the hold at the goal.
 
-use vtla_datagen::antmaze::{Follower, FollowerParams};
+use vtla_sim::antmaze::{Follower, FollowerParams};
 
 const REST: [f64; 2] = [0.0, 0.0];
 

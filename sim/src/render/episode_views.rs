@@ -26,7 +26,7 @@
 //! use std::collections::BTreeMap;
 //! use vtla::episode::Dataset;
 //! use vtla::palette::Palette;
-//! use vtla_datagen::render::EpisodeViews;
+//! use vtla_sim::render::EpisodeViews;
 //!
 //! let ds = Dataset::open("data/panda")?;
 //! let mut views = EpisodeViews::new(); // the wgpu device is made on first use

@@ -25,11 +25,11 @@
 //! (the test `antmaze_execute` checks it).
 //!
 //! [`Execution::fell_at`] is the first step at which the ant is not upright
-//! ([`upright`]: torso above [`MIN_TORSO_Z`] and its up axis above the
+//! ([`upright`]: torso above [`super::ant::MIN_TORSO_Z`] and its up axis above the
 //! horizontal). The generator applies the same check to every rollout
 //! ([`super::rollout`]) and rejects a rollout that falls.
 
-use super::ant::{ACT_DIM, Ant, OBS_DIM, TORSO_RADIUS};
+use super::ant::{ACT_DIM, Ant, OBS_DIM, torso_xy, upright};
 use super::error::{AntMazeError, Result};
 use super::follower::{Follower, FollowerParams};
 use super::gait::GaitParams;
@@ -40,21 +40,6 @@ use super::rollout::{HORIZON, Rollout};
 /// the standing ant at its xy that [`execute_actions`] and [`follow_path`]
 /// accept.
 pub const START_TOLERANCE: f64 = 1e-9;
-
-/// Lowest torso height (m) of an upright ant: 5 cm above the height at which
-/// the torso sphere ([`TORSO_RADIUS`]) lies on the floor. The ant stands at
-/// 0.57 m.
-pub const MIN_TORSO_Z: f64 = TORSO_RADIUS + 0.05;
-
-/// Whether observation `obs` is an upright ant: torso above [`MIN_TORSO_Z`]
-/// and the torso's up axis pointing above the horizontal: `up_z = 1 -
-/// 2 (x^2 + y^2)` of the quaternion at indices 3..7 is positive (a flipped
-/// ant has it negative).
-pub fn upright(obs: &[f64; OBS_DIM]) -> bool {
-    let (x, y) = (obs[4], obs[5]);
-    let up_z = 1.0 - 2.0 * (x * x + y * y);
-    obs[2] > MIN_TORSO_Z && up_z > 0.0
-}
 
 /// An executed candidate.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,7 +60,7 @@ impl Execution {
     fn new(observations: Vec<[f64; OBS_DIM]>, actions: Vec<[f64; ACT_DIM]>) -> Execution {
         let n = actions.len();
         Execution {
-            xy: observations[..n].iter().map(|o| [o[0], o[1]]).collect(),
+            xy: torso_xy(&observations[..n]),
             fell_at: observations.iter().position(|o| !upright(o)),
             observations,
             actions,
@@ -178,28 +163,6 @@ pub fn follow_path(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Identity quaternion at 0.57 m: upright; upside down (180 degrees
-    /// about x: w = 0, x = 1): up_z = -1; lying at 0.26 m: too low.
-    #[test]
-    fn upright_reads_height_and_up_axis() {
-        let mut o = [0.0; OBS_DIM];
-        o[2] = 0.57;
-        o[3] = 1.0;
-        assert!(upright(&o));
-        let mut flipped = o;
-        flipped[3] = 0.0;
-        flipped[4] = 1.0;
-        assert!(!upright(&flipped));
-        // 60 degrees about y: up_z = cos 60 = 0.5, still upright.
-        let mut tilted = o;
-        tilted[3] = 30f64.to_radians().cos();
-        tilted[5] = 30f64.to_radians().sin();
-        assert!(upright(&tilted));
-        let mut low = o;
-        low[2] = 0.26;
-        assert!(!upright(&low));
-    }
 
     /// Samples 0.1 m apart along x from 0 to 2.1 m, thinned at 0.45 m:
     /// every fifth sample (0.5 m apart) and the last one.

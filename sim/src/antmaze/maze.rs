@@ -1,6 +1,6 @@
 //! [`Maze`]: the AntMaze occupancy map, cell/world conversion and wall colliders.
 //!
-//! Frame (REFERENCE section 4): the map has `rows x cols` cells of
+//! Frame (docs/reference.md section 4): the map has `rows x cols` cells of
 //! [`CELL_SIZE`] = 4 m; the centre of cell `(row, col)` is
 //! `x = 4 (col + 0.5) - 2 cols`, `y = 2 rows - 4 (row + 0.5)` (for the 9 x 12
 //! large maze: `x = 4(col+0.5) - 24`, `y = 18 - 4(row+0.5)`), z up, the floor at

@@ -5,8 +5,8 @@ use image::RgbImage;
 use vtla::camera::{ImageProjection, PandaView, PinholeCamera, RasterFrame, TokenGrid};
 use vtla::palette::{Palette, Rgb, UNIQUE};
 use vtla::scene::{ObjectRole, SceneObject, Shape};
-use vtla_datagen::antmaze::Maze;
-use vtla_datagen::render::{
+use vtla_sim::antmaze::Maze;
+use vtla_sim::render::{
     DrawItem, MazeLayout, MazeRaster, Renderer, RendererConfig, TableScene,
 };
 
@@ -235,7 +235,7 @@ fn antmaze_target_colours_sit_on_their_cells_and_tokens() {
             id: id as u32,
             role: ObjectRole::Target,
             shape: Shape::Disc,
-            // REFERENCE section 4: x = 4 (col + 0.5) - 24, y = 18 - 4 (row + 0.5).
+            // docs/reference.md section 4: x = 4 (col + 0.5) - 24, y = 18 - 4 (row + 0.5).
             centre: [
                 4.0 * (col as f64 + 0.5) - 24.0,
                 18.0 - 4.0 * (row as f64 + 0.5),
@@ -304,8 +304,8 @@ fn panda_token_indices_follow_the_projection() {
 
 #[test]
 fn robot_is_drawn_at_its_reference_start_pose() {
-    use vtla_datagen::render::{PandaRenderConfig, PandaRenderer};
-    // REFERENCE section 3: at q0 with the base at (0, 0, 0.6), link8 (the
+    use vtla_sim::render::{PandaRenderConfig, PandaRenderer};
+    // docs/reference.md section 3: at q0 with the base at (0, 0, 0.6), link8 (the
     // flange) is at (0.5391, 0, 1.0465); the base column stands at (0, 0, 0.6+).
     let mut r = PandaRenderer::new(PandaRenderConfig::default()).unwrap_or_else(|e| panic!("{e}"));
     let empty = TableScene {
@@ -343,7 +343,7 @@ fn robot_is_drawn_at_its_reference_start_pose() {
 #[test]
 fn robot_mesh_visuals_are_drawn_in_their_material_colour() {
     use vtla::robot::{PackageMap, Pose, Robot};
-    use vtla_datagen::render::RobotDrawer;
+    use vtla_sim::render::RobotDrawer;
     // A one-link robot whose visual is an OBJ cube of side 0.2 m, offset by
     // its visual origin to (0.3, 0.2, 0) in the link frame, coloured pure red
     // by its URDF material; the root sits at (0, 0, 0.62).

@@ -21,13 +21,12 @@
 //! With `stop_early` the rollout ends at the first fall or stuck step (the
 //! generator rejects it anyway).
 
-use super::ant::{ACT_DIM, Ant, OBS_DIM};
-use super::execute::upright;
+use super::ant::{ACT_DIM, Ant, OBS_DIM, torso_xy, upright};
 use super::follower::Follower;
 use super::gait::{Gait, GaitParams};
 use super::maze::Maze;
 
-/// Control steps of an AntMaze episode (REFERENCE section 4).
+/// Control steps of an AntMaze episode (docs/reference.md section 4).
 pub const HORIZON: usize = 512;
 
 /// Window of the stuck check (control steps; 3 s).
@@ -114,9 +113,11 @@ impl Rollout {
         }
     }
 
-    /// Torso xy of every observation.
+    /// Torso xy of observations `0..n` (`n` = the number of actions): the
+    /// episode's `xy` alignment, as [`super::Execution::xy`] (observation `n`,
+    /// the state after the last action, is left out).
     pub fn xy(&self) -> Vec<[f64; 2]> {
-        self.observations.iter().map(|o| [o[0], o[1]]).collect()
+        torso_xy(&self.observations[..self.actions.len()])
     }
 
     /// Distance of the final torso xy to `goal` (m).

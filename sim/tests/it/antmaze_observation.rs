@@ -3,8 +3,8 @@
 
 use std::f64::consts::PI;
 
-use vtla_datagen::antmaze::ant::{ACT_DIM, Ant, INITIAL_ANKLE, INITIAL_Z, OBS_DIM};
-use vtla_datagen::antmaze::gait::yaw_of;
+use vtla_sim::antmaze::ant::{ACT_DIM, Ant, INITIAL_ANKLE, INITIAL_Z, OBS_DIM};
+use vtla_sim::antmaze::gait::yaw_of;
 
 #[test]
 fn initial_observation_has_the_documented_layout() {

@@ -39,8 +39,8 @@
 //! use vtla::camera::{ImageProjection, TokenGrid};
 //! use vtla::palette::{Palette, UNIQUE};
 //! use vtla::scene::{ObjectRole, SceneObject, Shape};
-//! use vtla_datagen::antmaze::Maze;
-//! use vtla_datagen::render::{MazeLayout, MazeRaster};
+//! use vtla_sim::antmaze::Maze;
+//! use vtla_sim::render::{MazeLayout, MazeRaster};
 //!
 //! let raster = MazeRaster::new(Maze::large(), MazeLayout::default(), 64)?;
 //! // O7 on the free cell (row 1, col 1), centre (-18, 12).

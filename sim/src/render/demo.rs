@@ -1,10 +1,10 @@
 //! [`DemoScene`]: a small deterministic scene generator for the renderer's
 //! tests and benches.
 //!
-//! It stands in for the real samplers (`crate::panda::PandaTask::sample`,
-//! `crate::antmaze::TaskPlan::sample`, which `datagen render` uses) so that
+//! It stands in for the real samplers (`vtla_datagen::panda::PandaTask::sample`,
+//! `vtla_datagen::antmaze::TaskPlan::sample`, which `datagen render` uses) so that
 //! render tests and benches do not change when the samplers do. It follows
-//! REFERENCE section 3 placement roughly (cube half-sizes U(0.03, 0.05)
+//! docs/reference.md section 3 placement roughly (cube half-sizes U(0.03, 0.05)
 //! resting on the table in the target region, 0..6 spheres of radius
 //! U(0.05, 0.10) with the reference count weights, half on the table and half
 //! floating, pairwise-gap rejection) but skips the arm-skeleton clearance
@@ -40,7 +40,7 @@ pub struct DemoScene {
     pub objects: Vec<SceneObject>,
 }
 
-/// Obstacle count weights for 0..=6 spheres (REFERENCE section 3).
+/// Obstacle count weights for 0..=6 spheres (docs/reference.md section 3).
 const OBSTACLE_WEIGHTS: [f64; 7] = [0.2, 0.15, 0.15, 0.15, 0.15, 0.1, 0.1];
 
 impl DemoScene {

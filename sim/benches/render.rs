@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vtla::palette::{Palette, scene_colours};
-use vtla_datagen::antmaze::Maze;
-use vtla_datagen::render::{
+use vtla_sim::antmaze::Maze;
+use vtla_sim::render::{
     DemoScene, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RendererConfig,
     TableScene, encode_png,
 };

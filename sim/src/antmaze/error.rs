@@ -1,6 +1,7 @@
-//! [`AntMazeError`]: the error type of the AntMaze subsystem.
+//! [`AntMazeError`]: the error type of the simulated AntMaze world (the maze
+//! map and the ant's start state).
 
-/// Errors of the AntMaze domain.
+/// Errors of the simulated AntMaze world.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum AntMazeError {
@@ -33,12 +34,6 @@ pub enum AntMazeError {
         /// The standing ant's value.
         standing: f64,
     },
-    /// Serialising a record failed.
-    #[error("serialising an AntMaze record")]
-    Json(#[from] serde_json::Error),
-    /// Writing output failed.
-    #[error("writing AntMaze output")]
-    Io(#[from] std::io::Error),
 }
 
 /// Result alias of the AntMaze subsystem.
