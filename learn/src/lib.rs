@@ -26,7 +26,7 @@ pub mod plot;
 pub mod tensor_io;
 pub mod train;
 
-pub use device::DeviceChoice;
+pub use device::{CudaState, DeviceChoice, DeviceError, cuda_state};
 pub use error::{LearnError, Result};
 pub use generator::{Draws, Generator, mix, with_torch_seed};
 
