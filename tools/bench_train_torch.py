@@ -73,8 +73,9 @@ class Gcn(nn.ModuleList):
         super().__init__(nn.Linear(dims[i], dims[i + 1]) for i in range(layers))
 
     def forward(self, h, a_hat):
+        # PyG GCNConv order: aggregate H W, then add the bias.
         for i, lin in enumerate(self):
-            h = a_hat @ lin(h)
+            h = a_hat @ (h @ lin.weight.T) + lin.bias
             if i + 1 < len(self):
                 h = h.relu()
         return h
@@ -127,18 +128,18 @@ class GraphEncoder(nn.Module):
 
 
 class ConvNorm2d(nn.Module):
-    def __init__(self, c_in, c):
+    def __init__(self, c_in, c, stride):
         super().__init__()
-        self.conv = nn.Conv2d(c_in, c, 3, stride=2, padding=1)
+        self.conv = nn.Conv2d(c_in, c, 3, stride=stride, padding=1)
         self.norm = nn.GroupNorm(min(8, c), c)
 
 
 class VisualEncoder(nn.Module):
-    def __init__(self, channels, grid, d, address):
+    def __init__(self, channels, strides, grid, d, address):
         super().__init__()
         stages, c_in = [], 3
-        for c in channels:
-            stages.append(ConvNorm2d(c_in, c))
+        for c, st in zip(channels, strides):
+            stages.append(ConvNorm2d(c_in, c, st))
             c_in = c
         self.backbone = nn.ModuleList(stages)
         self.proj = nn.Linear(c_in, d)
@@ -162,7 +163,8 @@ class VisualEncoder(nn.Module):
         for st in self.backbone:
             h = st.norm(st.conv(h)).relu()
         n = self.grid
-        h = F.adaptive_avg_pool2d(h, (n, n))
+        if tuple(h.shape[2:]) != (n, n):
+            h = F.adaptive_avg_pool2d(h, (n, n))
         f = h.shape[1]
         h = h.reshape(b, c, f, n * n).transpose(2, 3).reshape(b, c * n * n, f)
         z = self.proj(h)
@@ -236,7 +238,8 @@ class Conditioner(nn.Module):
             raise SystemExit(f"bench_train_torch: model kind {m['kind']!r} is not mirrored here (vtla, fusion)")
         d = m["d_model"]
         self.graph = GraphEncoder(m["max_objects"], m["d_obj"], m["horizon"], m["gcn_width"], d, m["gcn_layers"])
-        self.visual = VisualEncoder(m["cnn_channels"], m["grid"], d, m["kind"] == "vtla")
+        strides = m.get("cnn_strides") or [2] * len(m["cnn_channels"])
+        self.visual = VisualEncoder(m["cnn_channels"], strides, m["grid"], d, m["kind"] == "vtla")
         self.fusion = Fusion(d, m["heads"], m["fusion_layers"])
         self.out = nn.Linear(d, d)
         e = m["ego_dim"]
@@ -300,7 +303,7 @@ class LinearAttention(nn.Module):
         def split(z):
             return z.reshape(b, self.heads, self.dim_head, t)
 
-        q = split(q).softmax(-2)
+        q = split(q) * self.dim_head ** -0.5  # diffuser's LinearAttention
         k = split(k).softmax(-1)
         v = split(v)
         context = k @ v.transpose(-1, -2)
@@ -399,13 +402,16 @@ class FlowModel(nn.Module):
         super().__init__()
         self.cond = Conditioner(m)
         self.unet = TemporalUnet(m["traj_dim"], m["d_model"] + m["ego_dim"], m["unet_base"], m["unet_mults"])
+        w = m.get("loss_channel_weights") or []
+        self.channel_weights = torch.tensor(w, dtype=torch.float32) / (sum(w) / len(w)) if w else None
 
     def flow_loss(self, inp, x1, x0, s, targets):
         c, attention = self.cond(inp)
         sv = s.view(-1, 1, 1)
         xs = sv * x1 + (1.0 - sv) * x0
         v = self.unet(xs, s, c)
-        flow = (v - (x1 - x0)).square().mean()
+        sq = (v - (x1 - x0)).square()
+        flow = (sq * self.channel_weights.to(sq.dtype)).mean() if self.channel_weights is not None else sq.mean()
         if attention and targets is not None:
             ground = grounding_loss(attention[-1], targets)
         else:

@@ -90,6 +90,10 @@ struct TrainArgs {
     /// Seed of every random draw.
     #[arg(long)]
     seed: Option<u64>,
+    /// Print the resolved config's parameter counts per part as JSON and exit
+    /// (nothing is trained or written).
+    #[arg(long)]
+    dry_run: bool,
     /// Stop after this many steps in total (with a checkpoint), as if interrupted.
     #[arg(long, hide = true)]
     stop_after: Option<u64>,
@@ -135,7 +139,12 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            // A device that is not there is bad input, like a bad flag.
+            if e.downcast_ref::<vtla_learn::DeviceError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
@@ -175,11 +184,25 @@ fn bar(total: u64, template: &str) -> ProgressBar {
 }
 
 fn run_train(a: &TrainArgs) -> Result<()> {
+    if a.dry_run {
+        let Some(data) = &a.data else {
+            bail!("--dry-run needs --data DIR (its domain picks the shapes)");
+        };
+        let config = resolve(a, data)?;
+        let doc = serde_json::json!({
+            "preset": config.preset,
+            "domain": config.domain,
+            "model": config.model.kind.name(),
+            "parameters": vtla_learn::model::parameter_counts(&config.model),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
     let (Some(data), Some(out)) = (&a.data, &a.out) else {
         bail!("--data DIR and --out RUN are required (see --help)");
     };
     let config = resolve(a, data)?;
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = a.device.resolve()?;
     tracing::info!(
         "training {} ({:?} preset) on {} with {device:?} into {}",
         config.model.kind.name(),
@@ -190,12 +213,14 @@ fn run_train(a: &TrainArgs) -> Result<()> {
     let opts = TrainOptions {
         data: data.clone(),
         out: out.clone(),
-        config,
+        config: config.clone(),
         device,
         stop_after: a.stop_after,
     };
     let mut decode: Option<ProgressBar> = None;
     let mut steps: Option<ProgressBar> = None;
+    let mut cpu_check = (device == tch::Device::Cpu && config.preset == Preset::Paper)
+        .then(|| (std::time::Instant::now(), 0u64, 0u64));
     let summary = train::train(&opts, &mut |ev| match ev {
         Event::Decoding(done, total) => {
             let pb = decode.get_or_insert_with(|| {
@@ -216,8 +241,19 @@ fn run_train(a: &TrainArgs) -> Result<()> {
             );
             pb.set_position(step);
             steps = Some(pb);
+            if let Some(c) = &mut cpu_check {
+                *c = (std::time::Instant::now(), step, total);
+            }
         }
         Event::Step(m) => {
+            if let Some((start, first, total)) = cpu_check.take() {
+                let secs = start.elapsed().as_secs_f64() / (m.step - first).max(1) as f64;
+                let line = paper_on_cpu_warning(secs, total.saturating_sub(m.step));
+                match &steps {
+                    Some(pb) => pb.suspend(|| tracing::warn!("{line}")),
+                    None => tracing::warn!("{line}"),
+                }
+            }
             if let Some(pb) = &steps {
                 pb.set_position(m.step);
                 pb.set_message(format!(
@@ -261,8 +297,18 @@ fn run_train(a: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// The warning of a `paper` run on the CPU, from the measured time a step.
+fn paper_on_cpu_warning(secs_per_step: f64, steps_left: u64) -> String {
+    let hours = secs_per_step * steps_left as f64 / 3600.0;
+    format!(
+        "the paper preset on the CPU: {secs_per_step:.1} s a step, about {hours:.0} h for the \
+         {steps_left} steps left; it is sized for a GPU (--device cuda), and --preset small \
+         trains on a CPU"
+    )
+}
+
 fn sample(a: &SampleArgs) -> Result<()> {
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = a.device.resolve()?;
     let (g, _) =
         Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let cache = TensorCache::open(&a.data, &cache_spec(&g.config), &|_, _| {})

@@ -3,12 +3,25 @@
 //! defaults, or `small`), the dataset's domain, an optional TOML file and the
 //! command line, then written to `RUN/config.toml`.
 //!
-//! The defaults are the paper's (REFERENCE section 5): `d` 256, GCN 256
-//! wide, `d_obj` 32, 2 fusion layers of 4 heads, U-Net base 64 with mults
-//! (1,2,4,8) Panda / (1,2,4,16) AntMaze, Adam 5e-4 cosine to 5e-5, batch
-//! 256 / 128, `lambda_g` 0.003 / 0.002, normalisation scale 0.9 / 2.5 (per
-//! time step for AntMaze), 100 Euler steps. Choices the paper leaves open
-//! are documented on each field.
+//! The defaults are the paper's (sections "Model" and "Training" of the
+//! paper; where it says "following TeLoGraF", TeLoGraF's public code,
+//! `code/train_gstl_v1.py` for its command-line defaults and
+//! `code/run_icml2025_train.sh` for the per-domain flags): `d` 256; GCN 5
+//! layers 256 wide (TeLoGraF `--hiddens 256 256 256 256` plus the
+//! `--condition_dim 256` output layer, `code/z_models.py` `GCN`), for `vtla`,
+//! `fusion` and the oracle; `d_obj` 32; 2 fusion layers of 4 heads; visual
+//! tokens 8 x 8 Panda (128 px, four stride-2 stages) and native 16 x 16
+//! AntMaze (64 px, two stride-2 stages then two stride-1 stages: no pooling
+//! copies features into blocks); U-Net base 64 with mults (1,2,4,8) Panda /
+//! (1,2,4,16) AntMaze (TeLoGraF `--tconv_dim 64 --dim_mults 1 2 4 16`);
+//! Adam 5e-4 with a cosine decay to 5e-5 (TeLoGraF `--lr 5e-4 --decay_lr
+//! 5e-5 --decay_mode cosine`, `code/utils.py` `create_custom_lr_scheduler`)
+//! and no gradient clipping (TeLoGraF's training loop clips none); batch 256
+//! / 128; `lambda_g` 0.003 / 0.002; normalisation scale 0.9 / 2.5 (per time
+//! step for AntMaze, TeLoGraF `--stat_decay 2.5`); AntMaze loss channel
+//! weights xy 1, actions 0.05 (TeLoGraF `--partial_traj`, `-pxy 1 -pa 0.05`);
+//! 100 Euler steps. Choices the paper leaves open are documented on each
+//! field.
 //!
 //! A TOML file overrides any subset of fields:
 //! ```toml
@@ -70,7 +83,8 @@ pub struct ModelConfig {
     pub d_model: i64,
     /// GCN hidden width (default: 256).
     pub gcn_width: i64,
-    /// GCN layers (default: 3; TeLoGraF's depth is not given in the paper).
+    /// GCN layers (default: 5, TeLoGraF's `GCN`: four hidden layers of
+    /// `gcn_width` and the output layer, `code/z_models.py`).
     pub gcn_layers: usize,
     /// Object-id embedding width `d_obj` (default: 32).
     pub d_obj: i64,
@@ -78,8 +92,16 @@ pub struct ModelConfig {
     pub max_objects: i64,
     /// Visual token grid side `n` in 4, 8, 16 (default: 8 Panda, 16 AntMaze).
     pub grid: i64,
-    /// Channels of the backbone's stride-2 stages (default: [32, 64, 128, 256]).
+    /// Channels of the backbone's stages (default: [32, 64, 128, 256]).
     pub cnn_channels: Vec<i64>,
+    /// Stride (1 or 2) of each backbone stage, as many as `cnn_channels`
+    /// (default: [2, 2, 2, 2] Panda: 128 px / 16 = the 8 x 8 grid; [2, 2, 1,
+    /// 1] AntMaze: 64 px / 4 = the native 16 x 16 grid). `image_size /
+    /// product(strides)` must be at least `grid`; a larger feature map is
+    /// average-pooled to the grid. Empty (run files written before this
+    /// field) means stride 2 everywhere.
+    #[serde(default)]
+    pub cnn_strides: Vec<i64>,
     /// Attention heads (default: 4).
     pub heads: i64,
     /// Bidirectional fusion layers (default: 2).
@@ -96,6 +118,28 @@ pub struct ModelConfig {
     pub ego_dim: i64,
     /// Views per record (2 in both domains).
     pub views: i64,
+    /// Weight of each trajectory channel in the flow loss, normalised by
+    /// their mean (default: none = uniform for Panda; AntMaze `[x, y]` 1 and
+    /// the 8 actions 0.05, TeLoGraF's `--partial_traj` loss
+    /// `mean((v - u)^2 * w / mean(w))`, `code/train_gstl_v1.py`).
+    #[serde(default)]
+    pub loss_channel_weights: Vec<f64>,
+    /// Scale the oracle's raw node features as TeLoGraF's `--normalize`
+    /// (`type / 8`, times / horizon, `x / 24`, `y / 16`; its AntMaze flag,
+    /// `code/run_icml2025_train.sh`) (default: false Panda, true AntMaze).
+    #[serde(default)]
+    pub oracle_normalize: bool,
+}
+
+impl ModelConfig {
+    /// The stride of every backbone stage (`cnn_strides`, or 2 each when empty).
+    pub fn backbone_strides(&self) -> Vec<i64> {
+        if self.cnn_strides.is_empty() {
+            vec![2; self.cnn_channels.len()]
+        } else {
+            self.cnn_strides.clone()
+        }
+    }
 }
 
 /// The data pipeline.
@@ -142,13 +186,19 @@ pub struct TrainConfig {
     pub batch_size: i64,
     /// Adam learning rate at the start of each stage (default: 5e-4).
     pub lr: f64,
-    /// Learning rate at the end of each stage's cosine schedule (default: 5e-5).
+    /// Learning rate at the end of each stage's cosine schedule (default:
+    /// 5e-5, TeLoGraF's `--decay_lr`). The cosine is evaluated per step over
+    /// the stage; TeLoGraF's `create_custom_lr_scheduler` (`code/utils.py`)
+    /// steps the same curve once an epoch, so a stage of E epochs here
+    /// follows it sampled finer, with no constant tail (TeLoGraF decays over
+    /// its first 900 of 1000 epochs; the paper trains 100).
     pub lr_min: f64,
     /// Adam betas (default: 0.9, 0.999).
     pub betas: [f64; 2],
     /// Adam epsilon (default: 1e-8).
     pub adam_eps: f64,
-    /// Gradient-norm clip (default: 1.0; 0 disables).
+    /// Gradient-norm clip (default: 0 = none, as TeLoGraF's training loop;
+    /// a positive value clips the global norm).
     pub grad_clip: f64,
     /// The stages, in order (default Panda: main 100 epochs, grounding 5 epochs
     /// with `lambda_g` 0.003, adapt 30 epochs condition/time only; AntMaze: main
@@ -212,11 +262,16 @@ impl RunConfig {
                 kind,
                 d_model: 256,
                 gcn_width: 256,
-                gcn_layers: 3,
+                gcn_layers: 5,
                 d_obj: 32,
                 max_objects: 16,
                 grid: if panda { 8 } else { 16 },
                 cnn_channels: vec![32, 64, 128, 256],
+                cnn_strides: if panda {
+                    vec![2, 2, 2, 2]
+                } else {
+                    vec![2, 2, 1, 1]
+                },
                 heads: 4,
                 fusion_layers: 2,
                 unet_base: 64,
@@ -229,6 +284,14 @@ impl RunConfig {
                 traj_dim,
                 ego_dim,
                 views: 2,
+                loss_channel_weights: if panda {
+                    Vec::new()
+                } else {
+                    let mut w = vec![1.0, 1.0];
+                    w.extend([0.05; 8]);
+                    w
+                },
+                oracle_normalize: !panda,
             },
             data: DataConfig {
                 palette: "unique".into(),
@@ -243,7 +306,7 @@ impl RunConfig {
                 lr_min: 5e-5,
                 betas: [0.9, 0.999],
                 adam_eps: 1e-8,
-                grad_clip: 1.0,
+                grad_clip: 0.0,
                 stages: if panda {
                     vec![
                         stage("main", 100.0, 0.0, false),
@@ -272,6 +335,7 @@ impl RunConfig {
             m.d_obj = 16;
             m.grid = 8;
             m.cnn_channels = vec![16, 32, 64];
+            m.cnn_strides = vec![2, 2, 2];
             m.unet_base = 32;
             m.unet_mults = if panda {
                 vec![1, 2, 4]
@@ -283,6 +347,8 @@ impl RunConfig {
             t.batch_size = if panda { 64 } else { 32 };
             t.lr = 1e-3;
             t.lr_min = 1e-4;
+            // Few steps at a high rate: the small preset keeps its clip.
+            t.grad_clip = 1.0;
             t.stages = if panda {
                 vec![
                     stage("main", 20.0, 0.0, false),
@@ -365,6 +431,44 @@ impl RunConfig {
                 "model.cnn_channels",
                 format!("{:?}", m.cnn_channels),
                 "non-empty, each > 0",
+            );
+        }
+        let strides = m.backbone_strides();
+        if strides.len() != m.cnn_channels.len() || strides.iter().any(|s| ![1, 2].contains(s)) {
+            return bad(
+                "model.cnn_strides",
+                format!("{:?}", m.cnn_strides),
+                &format!(
+                    "1 or 2 for each of the {} stages of model.cnn_channels",
+                    m.cnn_channels.len()
+                ),
+            );
+        }
+        let total: i64 = strides.iter().product();
+        let side = i64::from(self.data.image_size) / total;
+        if side < m.grid {
+            return bad(
+                "model.grid",
+                m.grid.to_string(),
+                &format!(
+                    "at most data.image_size / product(model.cnn_strides) = {} / {total} = {side} \
+                     (the backbone's feature map; fewer strides or larger images give a finer one)",
+                    self.data.image_size
+                ),
+            );
+        }
+        if !m.loss_channel_weights.is_empty()
+            && (m.loss_channel_weights.len() != m.traj_dim as usize
+                || m.loss_channel_weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
+                || m.loss_channel_weights.iter().sum::<f64>() <= 0.0)
+        {
+            return bad(
+                "model.loss_channel_weights",
+                format!("{:?}", m.loss_channel_weights),
+                &format!(
+                    "empty or {} finite weights >= 0, not all 0",
+                    m.traj_dim
+                ),
             );
         }
         if m.unet_base % 8 != 0 {

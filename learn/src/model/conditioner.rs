@@ -4,8 +4,9 @@
 //!   `f_gv = W_o[masked_mean(X) + mean(Z)]`, `c = [f_gv ; E_q(q0)]`.
 //! - `fusion`: the same without the address encoding (and trained without the
 //!   grounding loss).
-//! - `oracle`: TeLoGraF's oracle-state GCN over `[type, ts, te, x, y, z, r,
-//!   left]`, mean-pooled and projected; `c = [f ; E_q(q0)]`; no images.
+//! - `oracle`: TeLoGraF's oracle-state GCN over its raw `[type, ts, te, x,
+//!   y, z, r, left]`, its mean readout as `f` (`code/z_models.py` `GCN`,
+//!   `aggr_type` 0); `c = [f ; E_q(q0)]`; no images.
 //!
 //! `E_q` is the MLP `ego -> 64 -> 64 -> ego` (ReLU). The coordinate-free
 //! models read no geometry: [`ConditionInput::oracle`] is used only by `oracle`.
@@ -14,7 +15,9 @@ use tch::Tensor;
 use tch::nn::{self, Module};
 
 use super::fusion::Fusion;
-use super::graph_encoder::{GraphEncoder, OracleGraphEncoder, masked_mean, normalised_adjacency};
+use super::graph_encoder::{
+    GraphEncoder, OracleGraphEncoder, masked_mean, normalised_adjacency,
+};
 use super::visual_encoder::VisualEncoder;
 use crate::config::{ModelConfig, ModelKind};
 
@@ -77,10 +80,7 @@ enum Encoder {
         fusion: Fusion,
         out: nn::Linear,
     },
-    Oracle {
-        graph: OracleGraphEncoder,
-        out: nn::Linear,
-    },
+    Oracle { graph: OracleGraphEncoder },
 }
 
 /// The condition network of one model kind.
@@ -109,6 +109,7 @@ impl Conditioner {
                 visual: VisualEncoder::new(
                     &p / "visual",
                     &cfg.cnn_channels,
+                    &cfg.backbone_strides(),
                     cfg.grid,
                     d,
                     cfg.kind == ModelKind::Vtla,
@@ -121,10 +122,10 @@ impl Conditioner {
                     &p / "graph",
                     cfg.horizon,
                     cfg.gcn_width,
-                    cfg.gcn_width,
+                    d,
                     cfg.gcn_layers,
+                    cfg.oracle_normalize,
                 ),
-                out: nn::linear(&p / "out", cfg.gcn_width, d, c),
             },
         };
         let e = cfg.ego_dim;
@@ -156,9 +157,9 @@ impl Conditioner {
                     masked_mean(&fused.x, &input.node_mask) + fused.z.mean_dim(1, false, None); // [B, d]
                 (out.forward(&pooled), fused.attention, fused.projections)
             }
-            Encoder::Oracle { graph, out } => {
-                let pooled = graph.forward(&input.oracle, &a_hat, &input.node_mask); // [B, w]
-                (out.forward(&pooled), Vec::new(), Vec::new())
+            Encoder::Oracle { graph } => {
+                let pooled = graph.forward(&input.oracle, &a_hat, &input.node_mask); // [B, d]
+                (pooled, Vec::new(), Vec::new())
             }
         };
         let (l0, l1, l2) = &self.ego;

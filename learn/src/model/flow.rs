@@ -1,7 +1,9 @@
 //! [`FlowModel`]: conditional flow matching with a Temporal U-Net.
 //!
 //! Training: `x_s = s x1 + (1 - s) x0`, `x0 ~ N(0, I)`, `s ~ U(0, 1)`,
-//! target `x1 - x0`, loss `mean((v(c, s, x_s) - (x1 - x0))^2)`.
+//! target `x1 - x0`, loss `mean((v(c, s, x_s) - (x1 - x0))^2 * w / mean(w))`
+//! with per-channel weights `w` (`ModelConfig::loss_channel_weights`; all 1
+//! by default).
 //! Sampling: `x <- x + v(c, s_k, x) / N_s` for `s_k = k / N_s`,
 //! `k = 0..N_s`, from `x ~ N(0, I)`.
 
@@ -22,6 +24,8 @@ pub struct FlowModel {
     pub unet: TemporalUnet,
     horizon: i64,
     dim: i64,
+    /// `w / mean(w)` as `[1, 1, D]`, or `None` for uniform weights.
+    channel_weights: Option<Tensor>,
 }
 
 /// The losses of one batch.
@@ -52,6 +56,12 @@ impl FlowModel {
             ),
             horizon: cfg.horizon,
             dim: cfg.traj_dim,
+            channel_weights: (!cfg.loss_channel_weights.is_empty()).then(|| {
+                let w = &cfg.loss_channel_weights;
+                let mean = w.iter().sum::<f64>() / w.len() as f64;
+                let w: Vec<f32> = w.iter().map(|x| (x / mean) as f32).collect();
+                Tensor::from_slice(&w).view([1, 1, -1]).to_device(p.device())
+            }),
         }
     }
 
@@ -73,7 +83,11 @@ impl FlowModel {
         let sv = s.view([-1, 1, 1]);
         let xs = &sv * x1 + (1.0 - &sv) * x0; // [B, T, D]
         let v = self.unet.forward(&xs, s, &cond.c); // [B, T, D]
-        let flow = (v - (x1 - x0)).square().mean(None);
+        let sq = (v - (x1 - x0)).square(); // [B, T, D]
+        let flow = match &self.channel_weights {
+            Some(w) => (sq * w.to_kind(x1.kind())).mean(None),
+            None => sq.mean(None),
+        };
         let attention = cond.attention.last().map(|a| a.shallow_clone());
         let grounding = match (&attention, targets) {
             (Some(a), Some(t)) => grounding_loss(a, t),

@@ -5,6 +5,7 @@
 //!   images and initial state) plus a [`TemporalUnet`] velocity field,
 //!   trained by flow matching ([`FlowModel::flow_loss`]) and sampled by Euler
 //!   integration ([`FlowModel::sample`]).
+//! - [`parameter_counts`]: trainable values per part (`vtla-train --dry-run`).
 //! - [`Conditioner`] with [`GraphEncoder`] / [`OracleGraphEncoder`],
 //!   [`VisualEncoder`] and [`Fusion`]; [`grounding_loss`] and [`hit_at_k`].
 //!
@@ -17,6 +18,7 @@ mod flow;
 mod fusion;
 mod graph_encoder;
 mod grounding;
+mod params;
 mod unet;
 mod visual_encoder;
 
@@ -27,5 +29,6 @@ pub use graph_encoder::{
     Gcn, GraphEncoder, NodeEmbedding, OracleGraphEncoder, masked_mean, normalised_adjacency,
 };
 pub use grounding::{EPS, grounding_loss, hit_at_k};
+pub use params::parameter_counts;
 pub use unet::{LinearAttention, ResidualTemporalBlock, TemporalUnet, sinusoidal};
 pub use visual_encoder::VisualEncoder;

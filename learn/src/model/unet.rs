@@ -75,9 +75,11 @@ impl ResidualTemporalBlock {
     }
 }
 
-/// Linear attention over time (4 heads of 32): softmax of queries over
-/// channels, of keys over time, `context = K V^T`, `out = context^T Q`.
-/// Applied as `x + Attn(LayerNorm_channels(x))`.
+/// Linear attention over time (4 heads of 32), as diffuser's and TeLoGraF's
+/// `LinearAttention` (`code/z_diffuser.py`): queries scaled by
+/// `dim_head^-1/2` (no softmax), keys softmaxed over time,
+/// `context = K V^T`, `out = context^T Q`. Applied as
+/// `x + Attn(LayerNorm_channels(x))` (their `Residual(PreNorm(..))`).
 #[derive(Debug)]
 pub struct LinearAttention {
     norm: nn::LayerNorm,
@@ -88,7 +90,8 @@ pub struct LinearAttention {
 }
 
 impl LinearAttention {
-    fn new(p: nn::Path, dim: i64) -> LinearAttention {
+    /// Attention over `dim` channels (variables `norm`, `qkv` `[384, dim, 1]`, `out`).
+    pub fn new(p: nn::Path, dim: i64) -> LinearAttention {
         let (heads, dim_head) = (4, 32);
         let hidden = heads * dim_head;
         LinearAttention {
@@ -111,12 +114,12 @@ impl LinearAttention {
 
     /// # Shapes
     /// `x`: `[B, C, T]` -> `[B, C, T]`.
-    fn forward(&self, x: &Tensor) -> Tensor {
+    pub fn forward(&self, x: &Tensor) -> Tensor {
         let (b, _c, t) = x.size3().unwrap_or((0, 0, 0));
         let h = self.norm.forward(&x.transpose(1, 2)).transpose(1, 2); // [B, C, T]
         let qkv = self.qkv.forward(&h).chunk(3, 1); // 3 x [B, H*dh, T]
         let split = |z: &Tensor| z.reshape([b, self.heads, self.dim_head, t]);
-        let q = split(&qkv[0]).softmax(-2, None); // [B, H, dh, T]
+        let q = split(&qkv[0]) * (self.dim_head as f64).powf(-0.5); // [B, H, dh, T]
         let k = split(&qkv[1]).softmax(-1, None); // [B, H, dh, T]
         let v = split(&qkv[2]); // [B, H, dh, T]
         let context = k.matmul(&v.transpose(-1, -2)); // [B, H, dh, dh]

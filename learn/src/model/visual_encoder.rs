@@ -1,8 +1,10 @@
 //! [`VisualEncoder`]: addressable multi-view visual tokens.
 //!
 //! One CNN backbone shared by all views maps each image to an `n x n`
-//! feature grid (stride-2 `Conv2d(k3) + GroupNorm + ReLU` stages, then
-//! adaptive average pooling to `n x n`); a shared linear layer projects each
+//! feature grid (`Conv2d(k3, stride 1 or 2) + GroupNorm + ReLU` stages whose
+//! total stride brings the image to the grid, e.g. AntMaze 64 px / 4 = the
+//! native 16 x 16; a larger map is average-pooled to `n x n`, a smaller one
+//! is refused by the config check); a shared linear layer projects each
 //! cell to `d`. With `address` on, a zero-initialised linear projection of
 //! `s = [xi, eta, nu]` (column, row, view, each in [-1, 1]) is added, as the
 //! paper's equation for `z_j`. The paper leaves the backbone open; this small
@@ -24,14 +26,22 @@ pub struct VisualEncoder {
 }
 
 impl VisualEncoder {
-    /// `channels` per stride-2 stage (at least one), `grid` cells per side,
-    /// tokens `d` wide; `address` adds the zero-initialised address projection.
-    pub fn new(p: nn::Path, channels: &[i64], grid: i64, d: i64, address: bool) -> VisualEncoder {
+    /// `channels` and `strides` per stage (at least one), `grid` cells per
+    /// side, tokens `d` wide; `address` adds the zero-initialised address
+    /// projection.
+    pub fn new(
+        p: nn::Path,
+        channels: &[i64],
+        strides: &[i64],
+        grid: i64,
+        d: i64,
+        address: bool,
+    ) -> VisualEncoder {
         let mut convs = Vec::with_capacity(channels.len());
         let mut c_in = 3;
         for (i, &c) in channels.iter().enumerate() {
             let cfg = nn::ConvConfig {
-                stride: 2,
+                stride: strides.get(i).copied().unwrap_or(2),
                 padding: 1,
                 ..Default::default()
             };
@@ -89,7 +99,11 @@ impl VisualEncoder {
             h = norm.forward(&conv.forward(&h)).relu();
         }
         let n = self.grid;
-        let h = h.adaptive_avg_pool2d([n, n]); // [B*C, F, n, n]
+        let h = if h.size()[2..] == [n, n] {
+            h // native grid: one feature per token
+        } else {
+            h.adaptive_avg_pool2d([n, n]) // [B*C, F, n, n]
+        };
         let f = h.size()[1];
         let h = h
             .reshape([b, c, f, n * n])

@@ -58,6 +58,18 @@ pub fn antmaze() -> &'static Path {
     .path()
 }
 
+/// Training options on the CPU: `cfg` on `data` into `out`, stopping after
+/// `stop` steps in total when given.
+pub fn train_opts(data: &Path, out: &Path, cfg: RunConfig, stop: Option<u64>) -> vtla_learn::train::TrainOptions {
+    vtla_learn::train::TrainOptions {
+        data: data.to_owned(),
+        out: out.to_owned(),
+        config: cfg,
+        device: tch::Device::Cpu,
+        stop_after: stop,
+    }
+}
+
 /// A fresh run directory.
 pub fn run_dir() -> (tempfile::TempDir, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
@@ -73,6 +85,7 @@ pub fn tiny(domain: Domain, kind: ModelKind, steps: u64) -> RunConfig {
     c.model.d_obj = 8;
     c.model.grid = 4;
     c.model.cnn_channels = vec![8, 16];
+    c.model.cnn_strides = vec![2, 2];
     c.model.unet_base = 16;
     c.model.unet_mults = vec![1, 2];
     c.train.batch_size = 8;

@@ -39,7 +39,7 @@ fn temporal_unet_keeps_the_trajectory_shape_in_both_domains() {
 fn visual_tokens_are_view_major_with_zero_initialised_addresses() {
     vtla_learn::with_torch_seed(2, 0, || {
         let vs = nn::VarStore::new(Device::Cpu);
-        let enc = VisualEncoder::new(vs.root(), &[8, 16], 4, 32, true);
+        let enc = VisualEncoder::new(vs.root(), &[8, 16], &[2, 2], 4, 32, true);
         let img = Tensor::rand([3, 2, 3, 64, 64], (Kind::Float, Device::Cpu));
         let z = enc.forward(&img);
         assert_eq!(z.size(), vec![3, 2 * 16, 32]);
@@ -61,7 +61,7 @@ fn visual_tokens_are_view_major_with_zero_initialised_addresses() {
         assert_eq!(diff, 0.0);
         // Without address encoding the layer does not exist.
         let vs2 = nn::VarStore::new(Device::Cpu);
-        let _ = VisualEncoder::new(vs2.root(), &[8], 4, 32, false);
+        let _ = VisualEncoder::new(vs2.root(), &[8], &[2], 4, 32, false);
         assert!(!vs2.variables().keys().any(|k| k.contains("address")));
         assert!(vs.variables().keys().any(|k| k.contains("address")));
     })
