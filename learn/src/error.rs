@@ -42,7 +42,10 @@ pub enum LearnError {
         reason: String,
     },
     /// The loss became NaN or infinite.
-    #[error("non-finite loss at step {step} (stage {stage}): flow {flow}, grounding {grounding}")]
+    #[error(
+        "non-finite loss at step {step} (stage {stage}): flow {flow}, grounding {grounding}; \
+         the run stopped; last good checkpoint: {checkpoint}"
+    )]
     NonFinite {
         /// Optimiser step.
         step: u64,
@@ -52,6 +55,21 @@ pub enum LearnError {
         flow: f64,
         /// Grounding loss.
         grounding: f64,
+        /// The last checkpoint with finite weights (or why there is none).
+        checkpoint: String,
+    },
+    /// The weights became NaN or infinite (found before a checkpoint write).
+    #[error(
+        "non-finite weights after step {step} (stage {stage}), not saved; the run stopped; \
+         last good checkpoint: {checkpoint}"
+    )]
+    NonFiniteWeights {
+        /// Optimiser steps done.
+        step: u64,
+        /// Stage name.
+        stage: String,
+        /// The last checkpoint with finite weights (or why there is none).
+        checkpoint: String,
     },
     /// libtorch reported an error.
     #[error("libtorch: {0}")]

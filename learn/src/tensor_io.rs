@@ -86,7 +86,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: tmp.clone(),
         source,
     };
-    std::fs::write(&tmp, bytes).map_err(io)?;
+    {
+        use std::io::Write as _;
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(bytes).map_err(io)?;
+        // On disk before the rename, so a crash cannot leave an empty file
+        // under the final name.
+        f.sync_all().map_err(io)?;
+    }
     std::fs::rename(&tmp, path).map_err(|source| LearnError::Io {
         path: path.to_owned(),
         source,
@@ -99,13 +106,22 @@ pub fn read(path: &Path) -> Result<(BTreeMap<String, Tensor>, BTreeMap<String, S
         path: path.to_owned(),
         source,
     })?;
-    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).map_err(|e| ck(path, e))?;
+    let unreadable = |e: safetensors::SafeTensorError| {
+        ck(
+            path,
+            format!(
+                "not a readable safetensors file ({} bytes; truncated, or another format): {e}",
+                bytes.len()
+            ),
+        )
+    };
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).map_err(unreadable)?;
     let metadata: BTreeMap<String, String> = header
         .metadata()
         .as_ref()
         .map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
         .unwrap_or_default();
-    let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| ck(path, e))?;
+    let st = safetensors::SafeTensors::deserialize(&bytes).map_err(unreadable)?;
     let mut tensors = BTreeMap::new();
     for (name, view) in st.tensors() {
         let k = kind(view.dtype()).ok_or_else(|| {

@@ -50,6 +50,17 @@ impl Normaliser {
         ((x / self.scale + 1.0) / 2.0) * self.range().to_device(dev) + self.min.to_device(dev)
     }
 
+    /// Per channel, the largest `|normalise(x)| / s` over `traj` `[M, T, D]`:
+    /// at most 1 inside the fitted range; trajectories outside it (validation
+    /// demos on a small training split) give more, and their flow loss is
+    /// then not comparable with the training loss (the targets are that many
+    /// times larger).
+    pub fn excursion(&self, traj: &Tensor) -> Vec<f64> {
+        let z = (self.normalise(traj) / self.scale).abs(); // [M, T, D]
+        let m = z.amax([0, 1].as_slice(), false).to_kind(Kind::Double);
+        Vec::<f64>::try_from(&m).unwrap_or_default()
+    }
+
     /// Both statistics in one `[2, *, D]` tensor (for checkpoints).
     pub fn to_tensor(&self) -> Tensor {
         Tensor::stack(&[&self.min, &self.max], 0).to_kind(Kind::Float)

@@ -45,8 +45,17 @@ pub fn file_name(step: u64) -> String {
 
 /// The latest checkpoint in `dir`, if any.
 pub fn latest(dir: &Path) -> Option<PathBuf> {
-    let mut best: Option<(u64, PathBuf)> = None;
-    for e in std::fs::read_dir(dir).ok()?.flatten() {
+    all(dir).into_iter().next().map(|(_, p)| p)
+}
+
+/// Every `step-N.safetensors` in `dir` as `(N, path)`, latest first
+/// (temporary `.tmp` files of an interrupted write are not checkpoints).
+pub fn all(dir: &Path) -> Vec<(u64, PathBuf)> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return found;
+    };
+    for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         let Some(step) = name
             .strip_prefix("step-")
@@ -55,11 +64,10 @@ pub fn latest(dir: &Path) -> Option<PathBuf> {
         else {
             continue;
         };
-        if best.as_ref().is_none_or(|(b, _)| step > *b) {
-            best = Some((step, e.path()));
-        }
+        found.push((step, e.path()));
     }
-    best.map(|(_, p)| p)
+    found.sort_by(|a, b| b.cmp(a));
+    found
 }
 
 /// Writes a checkpoint.
@@ -114,7 +122,13 @@ pub fn load(path: &Path) -> Result<Checkpoint> {
         meta.get(k)
             .ok_or_else(|| ck(path, format!("header has no {k}")))
     };
-    if get("format")? != FORMAT {
+    let Some(format) = meta.get("format") else {
+        return Err(ck(
+            path,
+            format!("not a vtla checkpoint: its header has no format (expected {FORMAT:?})"),
+        ));
+    };
+    if format != FORMAT {
         return Err(ck(
             path,
             format!("format {:?}, expected {FORMAT:?}", get("format")?),

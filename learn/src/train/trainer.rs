@@ -260,6 +260,65 @@ fn truncate_metrics(path: &Path, step: u64) -> Result<()> {
     std::fs::write(path, body).map_err(io(path))
 }
 
+/// Warns when validation trajectories leave the training split's min-max
+/// range by more than its half-width (a small dataset): their normalised
+/// targets are then several times larger than any training target and the
+/// validation flow loss reads far above the training loss.
+fn warn_val_excursion(cache: &TensorCache, norm: &Normaliser, val: &[i64]) {
+    if val.is_empty() {
+        return;
+    }
+    let ex = norm.excursion(&cache.traj.index_select(0, &Tensor::from_slice(val)));
+    if let Some((c, &x)) = ex
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .filter(|(_, x)| **x > 2.0)
+    {
+        tracing::warn!(
+            "validation trajectories reach {x:.1} times the normalised range on channel {c} \
+             (the training split's min-max; {} validation demos): the validation flow loss \
+             is not comparable with the training loss; more records fix it",
+            val.len()
+        );
+    }
+}
+
+/// Whether every value of every tensor is finite.
+fn all_finite(vars: &std::collections::BTreeMap<String, Tensor>) -> bool {
+    let _guard = tch::no_grad_guard();
+    vars.values()
+        .all(|t| t.isfinite().all().int64_value(&[]) == 1)
+}
+
+/// Name of the lock file in a run directory.
+pub const LOCK_FILE: &str = "lock";
+
+/// Takes the run's lock (an OS file lock on `RUN/lock`, released when the
+/// returned file is dropped or the process dies), or refuses when another
+/// trainer holds it.
+fn lock_run(out: &Path) -> Result<std::fs::File> {
+    let path = out.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(LearnError::Run {
+            path: out.to_owned(),
+            reason: format!(
+                "another trainer is using this run (it holds the lock on {}); wait for it to \
+                 finish or use another --out",
+                path.display()
+            ),
+        }),
+        Err(std::fs::TryLockError::Error(source)) => Err(LearnError::Io { path, source }),
+    }
+}
+
 /// Trains (or resumes) the run `opts` describes.
 pub fn train(
     opts: &TrainOptions,
@@ -310,6 +369,8 @@ pub fn train_with_cache(
         },
         config: cfg.clone(),
     };
+    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    let _lock = lock_run(&opts.out)?;
     prepare_run_dir(&opts.out, &file)?;
     let ck_dir = opts.out.join("checkpoints");
     let metrics_path = opts.out.join("metrics.jsonl");
@@ -321,11 +382,24 @@ pub fn train_with_cache(
         cfg.data.norm_scale,
         cfg.data.norm_per_step,
     );
+    warn_val_excursion(cache, &norm, &val_demos);
     let mut generator = Generator::new(cfg.clone(), norm, opts.device);
     let mut adam = Adam::new(cfg.train.betas, cfg.train.adam_eps);
     let mut step = 0u64;
-    if let Some(path) = checkpoint::latest(&ck_dir) {
-        let ck = checkpoint::load(&path)?;
+    let mut resumed = None;
+    for (_, path) in checkpoint::all(&ck_dir) {
+        match checkpoint::load(&path) {
+            Ok(ck) => {
+                resumed = Some((path, ck));
+                break;
+            }
+            // A file cut short (a kill during a write on a filesystem without
+            // atomic rename, a full disk): the one before it is used.
+            Err(e) => tracing::warn!("{e}; resuming from the checkpoint before it"),
+        }
+    }
+    let mut last_ck = PathBuf::new();
+    if let Some((path, ck)) = resumed {
         if ck.config != *cfg || ck.dataset_id != id {
             return Err(LearnError::Run {
                 path: opts.out.clone(),
@@ -343,6 +417,7 @@ pub fn train_with_cache(
             adam.state.insert(name, s);
         }
         step = ck.step;
+        last_ck = path;
         truncate_metrics(&metrics_path, step)?;
         tracing::info!("resuming {} at step {step}", opts.out.display());
     }
@@ -361,9 +436,22 @@ pub fn train_with_cache(
     let (t, d) = generator.model.shape();
     let mut perm = None;
     let mut last_flow = f64::NAN;
-    let mut last_ck = checkpoint::latest(&ck_dir).unwrap_or_default();
     let uses_grounding = cfg.model.kind == ModelKind::Vtla;
-    let save = |step: u64, g: &Generator, adam: &Adam| -> Result<PathBuf> {
+    let good = |ck: &Path| {
+        if ck.as_os_str().is_empty() {
+            "none (no checkpoint written yet)".to_owned()
+        } else {
+            ck.display().to_string()
+        }
+    };
+    let save = |step: u64, stage: &str, g: &Generator, adam: &Adam, last: &Path| -> Result<PathBuf> {
+        if !all_finite(&g.vars()) {
+            return Err(LearnError::NonFiniteWeights {
+                step,
+                stage: stage.to_owned(),
+                checkpoint: good(last),
+            });
+        }
         let path = ck_dir.join(checkpoint::file_name(step));
         checkpoint::save(&path, cfg, step, &id, &g.vars(), adam, &g.norm.to_tensor())?;
         Ok(path)
@@ -409,6 +497,7 @@ pub fn train_with_cache(
                 stage: stage.name.clone(),
                 flow,
                 grounding: ground,
+                checkpoint: good(&last_ck),
             });
         }
         loss.backward();
@@ -433,11 +522,11 @@ pub fn train_with_cache(
         }
         if step.is_multiple_of(cfg.train.checkpoint_every) || step == stop {
             metrics.flush().map_err(io(&metrics_path))?;
-            last_ck = save(step, &generator, &adam)?;
+            last_ck = save(step, &stage.name, &generator, &adam, &last_ck)?;
         }
     }
     if last_ck.as_os_str().is_empty() {
-        last_ck = save(step, &generator, &adam)?;
+        last_ck = save(step, "start", &generator, &adam, &last_ck)?;
     }
     Ok(TrainSummary {
         step,

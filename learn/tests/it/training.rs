@@ -11,24 +11,11 @@ use vtla::eval::PandaScorer;
 use vtla_learn::Generator;
 use vtla_learn::config::ModelKind;
 use vtla_learn::data::TensorCache;
-use vtla_learn::train::{self, TrainOptions, cache_spec};
+use vtla_learn::train::{self, cache_spec};
 
 use crate::fixture;
+use crate::fixture::train_opts as opts;
 
-fn opts(
-    data: &Path,
-    out: &Path,
-    cfg: vtla_learn::config::RunConfig,
-    stop: Option<u64>,
-) -> TrainOptions {
-    TrainOptions {
-        data: data.to_owned(),
-        out: out.to_owned(),
-        config: cfg,
-        device: Device::Cpu,
-        stop_after: stop,
-    }
-}
 
 fn weights(run: &Path) -> Vec<(String, Vec<f32>)> {
     let (g, _) = Generator::load(run, Device::Cpu).unwrap();
@@ -46,11 +33,12 @@ fn metrics(run: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
-/// Successes among `k` candidates per record (first demo's start state), scored by the core scorer.
-fn successes(g: &Generator, cache: &TensorCache, ds: &Dataset, k: i64) -> (usize, usize) {
+/// Successes among `k` candidates per record of `rows` (first demo's start
+/// state), scored by the core scorer.
+fn successes(g: &Generator, cache: &TensorCache, ds: &Dataset, k: i64, rows: &[i64]) -> (usize, usize) {
     let scorer = PandaScorer::new().unwrap();
     let (mut ok, mut n) = (0, 0);
-    for row in 0..cache.records.len() as i64 {
+    for &row in rows {
         let ep = ds.record(cache.records[row as usize]).unwrap();
         let demo = Vec::<i64>::try_from(&cache.demo_record)
             .unwrap()
@@ -76,12 +64,16 @@ fn successes(g: &Generator, cache: &TensorCache, ds: &Dataset, k: i64) -> (usize
     (ok, n)
 }
 
+/// The share of satisfied samples an overfit model must reach on its
+/// training records.
+const MIN_SHARE: f64 = 0.25;
+
 #[test]
 fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     let data = fixture::panda();
     let (_tmp, run) = fixture::run_dir();
     let mut cfg = fixture::tiny(Domain::Panda, ModelKind::Vtla, 2000);
-    // Train on every record (overfitting): the validation split is also trained on.
+    // Overfit the training split (the validation records are never seen).
     cfg.train.batch_size = 16;
     cfg.train.lr = 4e-3;
     cfg.train.lr_min = 4e-4;
@@ -89,17 +81,15 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     cfg.model.unet_base = 32;
     let ds = Dataset::open(data).unwrap();
     let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let train_rows = cache.rows_of("train");
+    assert!(train_rows.len() >= 8 && train_rows.len() < cache.records.len());
     let untrained = {
-        let norm = vtla_learn::data::Normaliser::fit(&cache.traj, cfg.data.norm_scale, false);
+        let train = cache.traj.index_select(0, &Tensor::from_slice(&cache.demos_of("train")));
+        let norm = vtla_learn::data::Normaliser::fit(&train, cfg.data.norm_scale, false);
         let g = Generator::new(cfg.clone(), norm, Device::Cpu);
-        successes(&g, &cache, &ds, 8)
+        successes(&g, &cache, &ds, 8, &train_rows)
     };
-    let mut all_train = cache;
-    all_train
-        .splits
-        .iter_mut()
-        .for_each(|s| *s = "train".into());
-    let summary = train_on(&all_train, data, &run, cfg);
+    let summary = train_on(&cache, data, &run, cfg);
     let m = metrics(&run);
     let flows: Vec<f64> = m
         .iter()
@@ -108,7 +98,7 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     let first: f64 = flows[..10].iter().sum::<f64>() / 10.0;
     let last: f64 = flows[flows.len() - 10..].iter().sum::<f64>() / 10.0;
     let (g, _) = Generator::load(&summary, Device::Cpu).unwrap();
-    let trained = successes(&g, &all_train, &ds, 8);
+    let trained = successes(&g, &cache, &ds, 8, &train_rows);
     println!(
         "flow loss {first:.4} -> {last:.4} ({:.1}x); satisfied samples: untrained {}/{}, trained {}/{}",
         first / last,
@@ -122,10 +112,13 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
         "flow loss fell only {:.2}x",
         first / last
     );
+    // A meaningful share of the training tasks' samples satisfy their formula.
+    let share = trained.0 as f64 / trained.1 as f64;
     assert!(
-        trained.0 >= untrained.0 + 6 && trained.0 >= 3 * untrained.0.max(1),
-        "trained {} vs untrained {} satisfied samples",
+        share >= MIN_SHARE && trained.0 >= 3 * untrained.0.max(1),
+        "trained {}/{} ({share:.2}) vs untrained {} satisfied samples",
         trained.0,
+        trained.1,
         untrained.0
     );
 }
@@ -271,7 +264,7 @@ fn the_command_line_trains_samples_and_refuses_a_foreign_run() {
     let cfg = tmp.path().join("tiny.toml");
     std::fs::write(
         &cfg,
-        "[model]\nd_model = 32\ngcn_width = 32\nd_obj = 8\ngrid = 4\ncnn_channels = [8]\nunet_base = 16\nunet_mults = [1, 2]\n\
+        "[model]\nd_model = 32\ngcn_width = 32\nd_obj = 8\ngrid = 4\ncnn_channels = [8]\ncnn_strides = [2]\nunet_base = 16\nunet_mults = [1, 2]\n\
          [train]\nbatch_size = 4\nsample_steps = 4\nthreads = 2\n[[train.stages]]\nname = \"main\"\nsteps = 3\ngrounding_weight = 0.002\ncondition_time_only = false\n",
     )
     .unwrap();
