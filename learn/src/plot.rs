@@ -87,12 +87,18 @@ pub fn loss_curves(runs: &[(String, Curves)], title: &str, out: &Path) -> Result
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0f64..max_step, (lo * 0.8..hi * 1.2).log_scale())
+        .build_cartesian_2d(
+            0f64..max_step,
+            (lo * 0.8..hi * 1.2)
+                .log_scale()
+                .with_key_points(log_ticks(lo * 0.8, hi * 1.2)),
+        )
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
         .x_desc("step")
         .y_desc("flow-matching loss")
+        .y_label_formatter(&|v| tick_label(*v))
         .draw()
         .map_err(|e| err(e.to_string()))?;
     for (i, (label, c)) in runs.iter().enumerate() {
@@ -119,6 +125,43 @@ pub fn loss_curves(runs: &[(String, Curves)], title: &str, out: &Path) -> Result
         .map_err(|e| err(e.to_string()))?;
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
+}
+
+/// Tick positions of a log axis over `[lo, hi]`: `1, 2, 5` times powers of
+/// ten (each labelled once by [`tick_label`]; plotters' own log ticks can
+/// print one label twice).
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for e in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
+        for m in [1.0, 2.0, 5.0] {
+            // Parsed back from text, so 2e-3 is the double nearest 0.002.
+            let v: f64 = format!("{m}e{e}").parse().unwrap_or(f64::NAN);
+            if v >= lo && v <= hi {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+/// The label of a [`log_ticks`] value: as many decimals as it needs.
+pub fn tick_label(v: f64) -> String {
+    if v >= 1.0 {
+        return format!("{v:.0}");
+    }
+    let s = format!("{v:.9}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
+/// Tick positions of the Success@K axis (log2 of K): every integer from 0
+/// to `ceil(log2 kmax)`, labelled `1, 2, 4, ...`.
+pub fn log2_ticks(kmax: f64) -> Vec<f64> {
+    (0..=kmax.max(1.0).log2().ceil() as u32)
+        .map(f64::from)
+        .collect()
 }
 
 fn plot_err(out: &Path) -> impl Fn(String) -> LearnError + '_ {
@@ -151,13 +194,16 @@ pub fn success_curves(runs: &[Curve], title: &str, out: &Path) -> Result<()> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(0f64..kmax.log2(), 0f64..100f64)
+        .build_cartesian_2d(
+            (0f64..kmax.log2().ceil()).with_key_points(log2_ticks(kmax)),
+            0f64..100f64,
+        )
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
         .x_desc("K (candidates, log2)")
         .y_desc("Success@K (%)")
-        .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round()))
+        .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round() as u64))
         .draw()
         .map_err(|e| err(e.to_string()))?;
     for (i, (label, c)) in runs.iter().enumerate() {

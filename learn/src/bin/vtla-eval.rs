@@ -184,8 +184,8 @@ struct SuccessArgs {
     /// Intervention on the model input: dual, custom-only, birds-eye-only,
     /// map-only, targets-only, zero-images, id-swap, colour-perm, id-perm,
     /// joint-perm, branches-K.
-    #[arg(long, default_value = "dual")]
-    intervention: Intervention,
+    #[arg(long, default_value = "dual", value_parser = parse_intervention)]
+    intervention: String,
     /// Also report the strict verdict (Panda: joint/velocity limits and a
     /// collision-free sweep; AntMaze: the candidate executed in the ant).
     #[arg(long)]
@@ -342,7 +342,12 @@ fn success(a: &SuccessArgs) -> Result<()> {
         anyhow::ensure!(t >= 1, "--threads {t}: must be >= 1");
         tch::set_num_threads(t);
     }
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let domain = Dataset::open(&a.data)
+        .with_context(|| format!("opening dataset {}", a.data.display()))?
+        .index()
+        .domain;
+    let intervention = Intervention::parse_for(&a.intervention, domain).map_err(anyhow::Error::msg)?;
+    let device = a.device.resolve()?;
     let opts = SuccessOptions {
         run: a.run.clone(),
         data: a.data.clone(),
@@ -354,13 +359,13 @@ fn success(a: &SuccessArgs) -> Result<()> {
         steps: a.steps,
         sample_batch: a.sample_batch,
         device,
-        intervention: a.intervention,
+        intervention,
         strict: a.strict,
     };
     let mut pb: Option<ProgressBar> = None;
     let mut views = vtla_datagen::render::EpisodeViews::new();
     let renderer: Option<&mut dyn eval::ViewRenderer> = matches!(
-        a.intervention,
+        intervention,
         Intervention::ColourPerm | Intervention::JointPerm
     )
     .then_some(&mut views as &mut dyn eval::ViewRenderer);
@@ -408,7 +413,7 @@ fn compare(a: &Path, b: &Path, out: Option<&Path>) -> Result<()> {
 }
 
 fn grounding(a: &GroundingArgs) -> Result<()> {
-    let device = DeviceChoice::resolve(a.device).map_err(anyhow::Error::msg)?;
+    let device = a.device.resolve()?;
     let (g, _) =
         Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let base = a
@@ -432,12 +437,19 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let mut lines = String::new();
-    for t in &main {
-        lines.push_str(&serde_json::to_string(t)?);
-        lines.push('\n');
+    let jsonl = |tasks: &[eval::TaskGrounding]| -> Result<String> {
+        let mut lines = String::new();
+        for t in tasks {
+            lines.push_str(&serde_json::to_string(t)?);
+            lines.push('\n');
+        }
+        Ok(lines)
+    };
+    std::fs::write(a.out.join("grounding.jsonl"), jsonl(&main)?)?;
+    if base.is_some() {
+        // The baseline's per-task values, so the paired rows can be re-derived.
+        std::fs::write(a.out.join("grounding-baseline.jsonl"), jsonl(&other)?)?;
     }
-    std::fs::write(a.out.join("grounding.jsonl"), lines)?;
     let summary = eval::summarise(&main);
     let paired = base.as_ref().map(|_| eval::paired_grounding(&main, &other));
     let doc = serde_json::json!({
@@ -459,7 +471,7 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
         .or_else(|| main.iter().find(|t| t.nodes > 0 && t.swap.is_some()))
         .or(main.first());
     let mut md = format!(
-        "# Grounding audit: {model}\n\nRun `{run}`, dataset `{data}`, {n} tasks ({set}). Task means with 95% task-bootstrap intervals; p = two-sided sign-flip test of a zero mean (20,000 flips). `layerL` = fusion layer L (the last is the one the grounding loss trains), head-averaged unless a head is named.\n\n| metric | tasks | mean | 95% interval | p (vs 0) |\n| --- | --- | --- | --- | --- |\n",
+        "# Grounding audit: {model}\n\nRun `{run}`, dataset `{data}`, {n} tasks ({set}). Task means with 95% task-bootstrap intervals; p = two-sided sign-flip test of a zero mean (20,000 flips), given only where 0 is the no-effect value: the ID-swap shift here, every metric in the paired table (the effect against the baseline); dominance, top-5 hit and the other absolute metrics have chance levels above 0 and are tested against the baseline only. `layerL` = fusion layer L (the last is the one the grounding loss trains), head-averaged unless a head is named.\n\n| metric | tasks | mean | 95% interval | p (vs 0) |\n| --- | --- | --- | --- | --- |\n",
         model = g.config.model.kind.name(),
         run = a.run.display(),
         data = a.data.display(),
@@ -468,8 +480,17 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
     );
     for m in &summary {
         md.push_str(&format!(
-            "| {} | {} | {:.3} | [{:.3}, {:.3}] | {:.4} |\n",
-            m.metric, m.tasks, m.value.mean, m.value.lo, m.value.hi, m.p_zero
+            "| {} | {} | {:.3} | [{:.3}, {:.3}] | {} |\n",
+            m.metric,
+            m.tasks,
+            m.value.mean,
+            m.value.lo,
+            m.value.hi,
+            if m.p_zero.is_nan() {
+                "-".to_owned()
+            } else {
+                format!("{:.4}", m.p_zero)
+            }
         ));
     }
     if let (Some(p), Some(b)) = (&paired, &a.baseline) {
@@ -522,12 +543,13 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
             .record
             .views
             .iter()
-            .filter_map(|v| {
-                ep.image(&v.name, &g.config.data.palette)
-                    .or_else(|| ep.image(&v.name, "none"))
-                    .and_then(|i| i.decode(ep.index()).ok())
+            .map(|v| {
+                let img = vtla_learn::data::view_image(&ep, &v.name, &g.config.data.palette)
+                    .map_err(anyhow::Error::msg)?;
+                img.decode(ep.index())
+                    .with_context(|| format!("decoding view {} of record {}", v.name, ep.index()))
             })
-            .collect();
+            .collect::<Result<_>>()?;
         let maps = eval::attention_maps(&g, &ep)?;
         let rows: Vec<(String, Vec<Vec<f64>>)> = maps
             .into_iter()
@@ -567,6 +589,16 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
         let results = eval::read_results(e)?;
         if results.is_empty() {
             bail!("{} has no finished task", e.display());
+        }
+        let missing = eval::missing_pairs(&spec, &results);
+        if let Some((key, seed)) = missing.first() {
+            bail!(
+                "{} is incomplete: {} (task, seed) pairs missing, first record {} seed {seed}; \
+                 finish it by rerunning its `vtla-eval success` command",
+                e.display(),
+                missing.len(),
+                key.record
+            );
         }
         let s = Summary::new(&spec, &results);
         let label = spec.label();
@@ -645,6 +677,11 @@ fn run(args: Args) -> Result<()> {
             smooth,
         } => robustness(&formula, &signals, all_times, smooth),
     }
+}
+
+/// Checks the name at parse time (the domain check comes with the dataset).
+fn parse_intervention(s: &str) -> std::result::Result<String, String> {
+    s.parse::<Intervention>().map(|_| s.to_owned())
 }
 
 fn main() -> ExitCode {

@@ -153,20 +153,40 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
     Ok((ego, traj))
 }
 
+/// The image of view `view` in `palette`; a view drawn without identity
+/// colours (the AntMaze map) stores palette `none` and serves every palette.
+/// A missing palette is an error naming the palettes the view has.
+pub fn view_image<'e>(
+    ep: &'e Episode,
+    view: &str,
+    palette: &str,
+) -> std::result::Result<&'e vtla::episode::EpisodeImage, String> {
+    ep.image(view, palette)
+        .or_else(|| ep.image(view, "none"))
+        .ok_or_else(|| {
+            let have: Vec<&str> = ep
+                .images
+                .iter()
+                .filter(|i| i.view == view)
+                .map(|i| i.palette.as_str())
+                .collect();
+            format!(
+                "record {}: view {view} has no {palette} image (it has: {})",
+                ep.index(),
+                if have.is_empty() {
+                    "none".to_owned()
+                } else {
+                    have.join(", ")
+                }
+            )
+        })
+}
+
 /// The images of an episode's views in view order, `[C, 3, S, S]` u8 bytes.
 pub fn view_images(ep: &Episode, palette: &str, size: u32) -> std::result::Result<Vec<u8>, String> {
     let mut out = Vec::new();
     for v in &ep.record.views {
-        let img = ep
-            .image(&v.name, palette)
-            .or_else(|| ep.image(&v.name, "none"))
-            .ok_or_else(|| {
-                format!(
-                    "record {}: view {} has no {palette} image",
-                    ep.index(),
-                    v.name
-                )
-            })?;
+        let img = view_image(ep, &v.name, palette)?;
         let rgb = img.decode(ep.index()).map_err(|e| e.to_string())?;
         let rgb = if rgb.width() == size && rgb.height() == size {
             rgb

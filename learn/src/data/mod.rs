@@ -14,5 +14,5 @@ mod cache;
 mod normaliser;
 
 pub use batch::{Batch, condition_input, grounding_targets};
-pub use cache::{CacheSpec, DemoArrays, TensorCache, demo_arrays, view_images};
+pub use cache::{CacheSpec, DemoArrays, TensorCache, demo_arrays, view_image, view_images};
 pub use normaliser::Normaliser;

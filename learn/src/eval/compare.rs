@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::stats::{Interval, RESAMPLES, bootstrap, mean, sign_flip_p};
+use super::stats::{Interval, RESAMPLES, bootstrap, sign_flip_p};
 use super::success::{TaskResult, read_results, read_spec};
 use super::task_set::TaskKey;
 use crate::error::{LearnError, Result};
@@ -95,6 +95,23 @@ fn per_task(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> BTreeMap<
         .collect()
 }
 
+/// Per budget, `100 * successes / results`: the mean of the seed-averaged
+/// task rates when every task has the same seeds, computed from counts so
+/// that it prints as the summary's mean over seeds does (9.375, not
+/// 9.3749999...).
+fn pooled_percent(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> Vec<f64> {
+    ks.iter()
+        .map(|k| {
+            let i = all_ks.iter().position(|x| x == k);
+            let hits = results
+                .iter()
+                .filter(|r| i.and_then(|i| r.success.get(i).copied()).unwrap_or(false))
+                .count();
+            100.0 * hits as f64 / results.len().max(1) as f64
+        })
+        .collect()
+}
+
 /// Paired effects of A - B from their results and budgets.
 pub fn paired(
     (la, ra, ka): (&str, &[TaskResult], &[usize]),
@@ -133,6 +150,7 @@ pub fn paired(
             first,
         });
     }
+    let (pa, pb) = (pooled_percent(ra, &ks, ka), pooled_percent(rb, &ks, kb));
     let effects = ks
         .iter()
         .enumerate()
@@ -142,8 +160,8 @@ pub fn paired(
             let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
             PairedEffect {
                 k,
-                a: mean(&a),
-                b: mean(&b),
+                a: pa[j],
+                b: pb[j],
                 diff: bootstrap(&d, RESAMPLES).unwrap_or(Interval {
                     mean: f64::NAN,
                     lo: f64::NAN,

@@ -256,6 +256,96 @@ fn object_pixels(ep: &Episode, id: u32) -> Vec<Option<[f64; 2]>> {
         .collect()
 }
 
+/// What [`head_metrics`] needs besides the attention: the AP nodes and the
+/// object each names, the visible objects, each object's token set (`[W][L]`),
+/// the pair the ID swap exchanges, each visible object's projected centre per
+/// view, the grid side and the image size of each view.
+#[derive(Clone, Copy, Debug)]
+pub struct AuditLayout<'a> {
+    /// `(node, object)` of every AP node whose object is visible.
+    pub ap_nodes: &'a [(usize, u32)],
+    /// Visible object ids.
+    pub visible: &'a [u32],
+    /// Token membership per object id, `[W][L]`.
+    pub tokens: &'a [Vec<bool>],
+    /// The pair the ID swap exchanges.
+    pub swap: Option<(u32, u32)>,
+    /// Per visible object, its centre in pixels per view (`None`: not in view).
+    pub pixels: &'a [(u32, Vec<Option<[f64; 2]>>)],
+    /// Grid side.
+    pub grid: usize,
+    /// `(width, height)` of each view.
+    pub sizes: &'a [(u32, u32)],
+}
+
+impl AuditLayout<'_> {
+    fn tokens_of(&self, id: u32) -> &[bool] {
+        &self.tokens[id as usize]
+    }
+}
+
+/// Dominance, top-5 hit, ID-swap shift and localisation error (see the module
+/// docs) of one attention `att` (`[N][L]`, rows of AP nodes summing to 1) and
+/// the same attention on the swapped graph, averaged over the AP nodes.
+pub fn head_metrics(l: &AuditLayout<'_>, att: &[Vec<f64>], att_swapped: &[Vec<f64>]) -> HeadMetrics {
+    let (mut dom, mut top, mut shift, mut loc) = (vec![], vec![], vec![], vec![]);
+    for &(n, o) in l.ap_nodes {
+        let row = &att[n];
+        let m_o = mass(row, l.tokens_of(o));
+        if l.visible.len() > 1 {
+            let best_other = l
+                .visible
+                .iter()
+                .filter(|&&x| x != o)
+                .map(|&x| mass(row, l.tokens_of(x)))
+                .fold(f64::NEG_INFINITY, f64::max);
+            dom.push((m_o > best_other) as u8 as f64);
+        }
+        let mut order: Vec<usize> = (0..row.len()).collect();
+        order.sort_by(|&a, &b| row[b].total_cmp(&row[a]));
+        top.push(order.iter().take(5).any(|&j| l.tokens_of(o)[j]) as u8 as f64);
+        if let Some((a, b)) = l.swap
+            && (o == a || o == b)
+            && l.visible.contains(&a)
+            && l.visible.contains(&b)
+        {
+            let y = if o == a { b } else { a };
+            let pref = |r: &[f64]| {
+                let (mx, my) = (mass(r, l.tokens_of(o)), mass(r, l.tokens_of(y)));
+                if mx + my > 0.0 {
+                    (mx - my) / (mx + my)
+                } else {
+                    0.0
+                }
+            };
+            shift.push(pref(row) - pref(&att_swapped[n]));
+        }
+        if let Some((_, px)) = l.pixels.iter().find(|(id, _)| *id == o) {
+            for (v, target) in px.iter().enumerate() {
+                let Some(t) = target else { continue };
+                let (mut s, mut c) = (0.0, [0.0, 0.0]);
+                for (j, a) in row.iter().enumerate() {
+                    let (vj, uv) = token_centre(j, l.grid, l.sizes[v]);
+                    if vj == v {
+                        s += a;
+                        c[0] += a * uv[0];
+                        c[1] += a * uv[1];
+                    }
+                }
+                if s > 0.0 {
+                    loc.push(((c[0] / s - t[0]).powi(2) + (c[1] / s - t[1]).powi(2)).sqrt());
+                }
+            }
+        }
+    }
+    HeadMetrics {
+        dominance: avg(&dom),
+        top5: avg(&top),
+        swap_shift: avg(&shift),
+        loc_error_px: avg(&loc),
+    }
+}
+
 /// Audits one task with the model of `g`.
 pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGrounding> {
     let grid = g.config.model.grid as usize;
@@ -297,63 +387,16 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
         .map(|&id| (id, object_pixels(ep, id)))
         .collect();
     let tokens_of = |id: u32| &f0.tokens[id as usize];
-    let metrics = |att: &[Vec<f64>], att_swapped: &[Vec<f64>]| -> HeadMetrics {
-        let (mut dom, mut top, mut shift, mut loc) = (vec![], vec![], vec![], vec![]);
-        for &(n, o) in &ap_nodes {
-            let row = &att[n];
-            let m_o = mass(row, tokens_of(o));
-            if visible.len() > 1 {
-                let best_other = visible
-                    .iter()
-                    .filter(|&&x| x != o)
-                    .map(|&x| mass(row, tokens_of(x)))
-                    .fold(f64::NEG_INFINITY, f64::max);
-                dom.push((m_o > best_other) as u8 as f64);
-            }
-            let mut order: Vec<usize> = (0..row.len()).collect();
-            order.sort_by(|&a, &b| row[b].total_cmp(&row[a]));
-            top.push(order.iter().take(5).any(|&j| tokens_of(o)[j]) as u8 as f64);
-            if let Some((a, b)) = swap
-                && (o == a || o == b)
-                && visible.contains(&a)
-                && visible.contains(&b)
-            {
-                let y = if o == a { b } else { a };
-                let pref = |r: &[f64]| {
-                    let (mx, my) = (mass(r, tokens_of(o)), mass(r, tokens_of(y)));
-                    if mx + my > 0.0 {
-                        (mx - my) / (mx + my)
-                    } else {
-                        0.0
-                    }
-                };
-                shift.push(pref(row) - pref(&att_swapped[n]));
-            }
-            if let Some((_, px)) = pixels.iter().find(|(id, _)| *id == o) {
-                for (v, target) in px.iter().enumerate() {
-                    let Some(t) = target else { continue };
-                    let (mut s, mut c) = (0.0, [0.0, 0.0]);
-                    for (j, a) in row.iter().enumerate() {
-                        let (vj, uv) = token_centre(j, grid, sizes[v]);
-                        if vj == v {
-                            s += a;
-                            c[0] += a * uv[0];
-                            c[1] += a * uv[1];
-                        }
-                    }
-                    if s > 0.0 {
-                        loc.push(((c[0] / s - t[0]).powi(2) + (c[1] / s - t[1]).powi(2)).sqrt());
-                    }
-                }
-            }
-        }
-        HeadMetrics {
-            dominance: avg(&dom),
-            top5: avg(&top),
-            swap_shift: avg(&shift),
-            loc_error_px: avg(&loc),
-        }
+    let layout = AuditLayout {
+        ap_nodes: &ap_nodes,
+        visible: &visible,
+        tokens: &f0.tokens,
+        swap,
+        pixels: &pixels,
+        grid,
+        sizes: &sizes,
     };
+    let metrics = |att: &[Vec<f64>], att_swapped: &[Vec<f64>]| head_metrics(&layout, att, att_swapped);
     let mut layers = Vec::new();
     for (l, heads) in f0.attention.iter().enumerate() {
         let heads1 = &f1.attention[l];
@@ -469,7 +512,11 @@ pub struct MetricSummary {
     pub tasks: usize,
     /// Mean and interval.
     pub value: super::stats::Interval,
-    /// Sign-flip p against a zero mean.
+    /// Two-sided sign-flip p against a zero mean: for paired differences
+    /// (the effect against a baseline) and for the ID-swap shift, whose
+    /// no-effect value is 0; NaN (`null`) for absolute metrics whose chance
+    /// level is not 0 (dominance, top-5 hit, Q/K retrieval, localisation,
+    /// JS separation), which are tested against the baseline only.
     pub p_zero: f64,
 }
 
@@ -514,10 +561,20 @@ pub fn summarise(tasks: &[TaskGrounding]) -> Vec<MetricSummary> {
                 metric: name.clone(),
                 tasks: xs.len(),
                 value,
-                p_zero: super::stats::sign_flip_p(&xs, super::stats::RESAMPLES).unwrap_or(f64::NAN),
+                p_zero: if zero_is_chance(name) {
+                    super::stats::sign_flip_p(&xs, super::stats::RESAMPLES).unwrap_or(f64::NAN)
+                } else {
+                    f64::NAN
+                },
             })
         })
         .collect()
+}
+
+/// Whether 0 is the no-effect value of a metric's absolute value (only the
+/// ID-swap shift: 0 when the swap changes nothing).
+pub fn zero_is_chance(metric: &str) -> bool {
+    metric.contains("swap_shift")
 }
 
 /// Task-paired differences `a - b` of every metric (tasks matched by key;

@@ -113,6 +113,27 @@ impl TryFrom<String> for Intervention {
 }
 
 impl Intervention {
+    /// Parses `s` for a run of `domain`, refusing the view names of the other
+    /// domain (`map-only` / `targets-only` are AntMaze's, `custom-only` /
+    /// `birds-eye-only` Panda's; `first-view-only` / `second-view-only` fit both).
+    pub fn parse_for(s: &str, domain: Domain) -> Result<Intervention, String> {
+        let iv: Intervention = s.parse()?;
+        let owner = match s {
+            "custom-only" | "birds-eye-only" => Some(Domain::Panda),
+            "map-only" | "targets-only" => Some(Domain::Antmaze),
+            _ => None,
+        };
+        match owner {
+            Some(d) if d != domain => Err(format!(
+                "--intervention {s} is a {d:?} view; on {domain:?} use {} (first view) or {} \
+                 (second view)",
+                Intervention::FirstViewOnly.label(domain),
+                Intervention::SecondViewOnly.label(domain)
+            )),
+            _ => Ok(iv),
+        }
+    }
+
     /// The domain-specific name (`custom-only` vs `map-only`).
     pub fn label(self, domain: Domain) -> String {
         match (self, domain) {
@@ -317,7 +338,9 @@ pub fn apply<'r>(
                     let k = at(palette).or_else(|| at("none")).ok_or_else(|| {
                         InterventionError::Render {
                             record,
-                            reason: format!("view {view} has no {palette} image"),
+                            reason: crate::data::view_image(ep, view, palette)
+                                .err()
+                                .unwrap_or_else(|| format!("view {view} has no {palette} image")),
                         }
                     })?;
                     ep.images[k].png = png;

@@ -23,8 +23,8 @@ mod task_set;
 
 pub use compare::{CompareError, Comparison, PairedEffect, compare, paired};
 pub use grounding_audit::{
-    HeadMetrics, LayerMetrics, MetricSummary, NodeMaps, TaskGrounding, attention_maps, audit_task,
-    headline, js_divergence, paired as paired_grounding, summarise,
+    AuditLayout, HeadMetrics, LayerMetrics, MetricSummary, NodeMaps, TaskGrounding, attention_maps,
+    audit_task, head_metrics, headline, js_divergence, paired as paired_grounding, summarise,
 };
 pub use intervention::{Intervention, ViewRenderer};
 pub use scorer::{ScoredTask, TaskScorer};
@@ -32,5 +32,5 @@ pub use success::{
     DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks,
     model_input, prefix_success, read_results, read_spec, run_success,
 };
-pub use summary::{Rate, Summary, family_name};
+pub use summary::{Rate, Summary, family_name, missing_pairs};
 pub use task_set::{SetSizes, Task, TaskKey, TaskSet, TaskSetError, select};

@@ -112,6 +112,15 @@ impl TaskScorer {
     /// than the paper's path score and reads as "would these actions work
     /// unchanged", not as a tracking result.
     pub fn strict(&self, task: &ScoredTask<'_>, rows: &[f32]) -> bool {
+        self.strict_failure(task, rows).is_none()
+    }
+
+    /// Why [`Self::strict`] fails, or `None` when it passes: Panda
+    /// `joint_limits` (position or velocity limit), `control` (a control above
+    /// 1 rad/s) or `collision` (the swept arm); AntMaze `fell` (the torso
+    /// left upright), `formula` (the executed path misses the formula) or
+    /// `no_start` (the episode has no start state).
+    pub fn strict_failure(&self, task: &ScoredTask<'_>, rows: &[f32]) -> Option<&'static str> {
         match (self.domain, &self.panda) {
             (Domain::Panda, Some(p)) => {
                 let q = Self::panda_states(task.ego, rows);
@@ -119,23 +128,27 @@ impl TaskScorer {
                     .chunks_exact(14)
                     .map(|r| std::array::from_fn(|j| r[7 + j] as f64))
                     .collect();
-                p.check_motion(&q, &u, &task.episode.record.objects).is_ok()
+                match p.check_motion(&q, &u, &task.episode.record.objects) {
+                    Ok(_) => None,
+                    Err(vtla::eval::MotionViolation::Control { .. }) => Some("control"),
+                    Err(e) if e.kind() == "limits" => Some("joint_limits"),
+                    Err(_) => Some("collision"),
+                }
             }
             (Domain::Antmaze, _) => {
                 let actions: Vec<[f64; 8]> = rows
                     .chunks_exact(10)
                     .map(|r| std::array::from_fn(|j| r[2 + j] as f64))
                     .collect();
-                self.antmaze_executed(task, &actions)
+                self.antmaze_failure(task, &actions)
             }
-            (Domain::Panda, None) => false,
+            (Domain::Panda, None) => Some("no_scorer"),
         }
     }
 
-    /// AntMaze: `actions` executed open loop in the rapier ant from the
-    /// episode's start state (its first demonstration's observation 0) stay
-    /// upright and satisfy the formula.
-    pub fn antmaze_executed(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> bool {
+    /// AntMaze: why `actions` executed open loop fail (see
+    /// [`Self::strict_failure`]), or `None`.
+    pub fn antmaze_failure(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> Option<&'static str> {
         let Some(start) = task
             .episode
             .demos
@@ -143,12 +156,21 @@ impl TaskScorer {
             .and_then(|d| d.observations().ok())
             .and_then(|o| o.first().copied())
         else {
-            return false;
+            return Some("no_start");
         };
         match vtla_datagen::antmaze::execute_actions(&self.maze, &start, actions) {
-            Ok(run) => run.upright() && antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0,
-            Err(_) => false,
+            Ok(run) if !run.upright() => Some("fell"),
+            Ok(run) if antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0 => None,
+            Ok(_) => Some("formula"),
+            Err(_) => Some("execution"),
         }
+    }
+
+    /// AntMaze: `actions` executed open loop in the rapier ant from the
+    /// episode's start state (its first demonstration's observation 0) stay
+    /// upright and satisfy the formula.
+    pub fn antmaze_executed(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> bool {
+        self.antmaze_failure(task, actions).is_none()
     }
 }
 

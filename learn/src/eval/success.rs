@@ -14,7 +14,7 @@
 //! another spec is refused. `summary.json` and `report.md` are written by
 //! [`super::Summary`].
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -127,6 +127,11 @@ pub struct TaskResult {
     pub strict_success: Option<Vec<bool>>,
     /// Index of the first candidate passing the strict verdict.
     pub first_strict: Option<usize>,
+    /// Why the formula-satisfying candidates before the first strict pass
+    /// (all of them when none passes) failed the strict verdict: cause
+    /// ([`super::TaskScorer::strict_failure`]) -> count.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub strict_failures: BTreeMap<String, u32>,
     /// Best robustness over all candidates (`None` = -inf).
     pub best_robustness: Option<f64>,
     /// Index of the best candidate.
@@ -193,13 +198,40 @@ fn bad_out(out: &Path, reason: String) -> LearnError {
     }
 }
 
-/// Reads `OUT/tasks.jsonl`, truncating a torn last line; a corrupt earlier
+/// `OUT/tasks.jsonl.gz`, the compressed copy a committed report keeps
+/// beside its `eval.json` (read only; every line must parse), or no result
+/// when it is absent too.
+fn read_compressed_results(out: &Path) -> Result<Vec<TaskResult>> {
+    use std::io::Read as _;
+    let path = out.join("tasks.jsonl.gz");
+    let file = match std::fs::File::open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(&path)(e)),
+    };
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(file)
+        .read_to_string(&mut text)
+        .map_err(io(&path))?;
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l)
+                .map_err(|e| bad_out(out, format!("tasks.jsonl.gz line {}: {e}", i + 1)))
+        })
+        .collect()
+}
+
+/// Reads `OUT/tasks.jsonl` (or its compressed copy `tasks.jsonl.gz`),
+/// truncating a torn last line of the former; a corrupt earlier
 /// line is an error naming its line.
 pub fn read_results(out: &Path) -> Result<Vec<TaskResult>> {
     let path = out.join("tasks.jsonl");
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return read_compressed_results(out);
+        }
         Err(e) => return Err(io(&path)(e)),
     };
     let mut results = Vec::new();
@@ -485,13 +517,20 @@ fn evaluate_task<'r>(
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or((0, f64::NEG_INFINITY));
     let t2 = Instant::now();
+    let mut strict_failures = BTreeMap::new();
     let (strict_success, first_strict) = if spec.strict {
         let first = rhos
             .iter()
             .enumerate()
             .filter(|(_, r)| **r > 0.0)
             .map(|(i, _)| i)
-            .find(|&i| scorer.strict(&scored, &flat[i * per..(i + 1) * per]));
+            .find(|&i| match scorer.strict_failure(&scored, &flat[i * per..(i + 1) * per]) {
+                None => true,
+                Some(cause) => {
+                    *strict_failures.entry(cause.to_owned()).or_insert(0u32) += 1;
+                    false
+                }
+            });
         (Some(prefix_success(first, &spec.ks)), first)
     } else {
         (None, None)
@@ -508,6 +547,7 @@ fn evaluate_task<'r>(
         ks: spec.ks.clone(),
         success: prefix_success(first_success, &spec.ks),
         first_success,
+        strict_failures,
         strict_success,
         first_strict,
         best_robustness: best.is_finite().then_some(best),

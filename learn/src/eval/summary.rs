@@ -62,6 +62,9 @@ pub struct Summary {
     pub strict_s: f64,
     /// Share of scoring in sampling + scoring.
     pub scoring_share: f64,
+    /// Strict-verdict failure causes over every (task, seed): cause -> candidates.
+    #[serde(default)]
+    pub strict_failures: BTreeMap<String, u64>,
 }
 
 fn rate(results: &[&TaskResult], seeds: &[u64], ki: usize, strict: bool) -> Rate {
@@ -91,14 +94,38 @@ fn rate(results: &[&TaskResult], seeds: &[u64], ki: usize, strict: bool) -> Rate
     }
 }
 
+/// The `(task key, seed)` pairs of `spec` that `results` lacks, for the
+/// tasks it has (a seed with no result at all lacks every task), in task
+/// order.
+pub fn missing_pairs(spec: &EvalSpec, results: &[TaskResult]) -> Vec<(super::TaskKey, u64)> {
+    let mut seen: BTreeMap<&super::TaskKey, std::collections::BTreeSet<u64>> = BTreeMap::new();
+    for r in results {
+        seen.entry(&r.key).or_default().insert(r.seed);
+    }
+    seen.iter()
+        .flat_map(|(k, have)| {
+            spec.seeds
+                .iter()
+                .filter(|s| !have.contains(s))
+                .map(|&s| ((*k).clone(), s))
+        })
+        .collect()
+}
+
 impl Summary {
-    /// Aggregates `results` of `spec`.
+    /// Aggregates `results` of `spec`. Rates count only the tasks with a
+    /// result for every seed, so a missing seed is never dropped from the
+    /// mean of the others; [`missing_pairs`] lists what an incomplete
+    /// evaluation lacks.
     pub fn new(spec: &EvalSpec, results: &[TaskResult]) -> Summary {
-        let all: Vec<&TaskResult> = results.iter().collect();
         let mut per_task: BTreeMap<&super::TaskKey, usize> = BTreeMap::new();
-        for r in &all {
+        for r in results {
             *per_task.entry(&r.key).or_default() += 1;
         }
+        let all: Vec<&TaskResult> = results
+            .iter()
+            .filter(|r| per_task.get(&r.key) == Some(&spec.seeds.len()))
+            .collect();
         let tasks = per_task
             .values()
             .filter(|&&n| n == spec.seeds.len())
@@ -124,6 +151,12 @@ impl Summary {
             family_tasks.insert(family_name(f).to_owned(), n);
             per_family.insert(family_name(f).to_owned(), by_k(&rs, false));
         }
+        let mut strict_failures = BTreeMap::new();
+        for r in &all {
+            for (cause, n) in &r.strict_failures {
+                *strict_failures.entry(cause.clone()).or_insert(0) += u64::from(*n);
+            }
+        }
         let m = |f: fn(&TaskResult) -> f64| mean(&all.iter().map(|r| f(r)).collect::<Vec<_>>());
         let (sampling_s, scoring_s, strict_s) =
             (m(|r| r.sampling_s), m(|r| r.scoring_s), m(|r| r.strict_s));
@@ -138,6 +171,7 @@ impl Summary {
             sampling_s,
             scoring_s,
             strict_s,
+            strict_failures,
             scoring_share: scoring_s / (sampling_s + scoring_s),
         }
     }
@@ -275,6 +309,21 @@ impl Summary {
                     } else {
                         String::new()
                     }
+                ),
+            );
+        }
+        if !self.strict_failures.is_empty() {
+            let causes: Vec<String> = self
+                .strict_failures
+                .iter()
+                .map(|(c, n)| format!("{c} {n}"))
+                .collect();
+            push(&mut md, "");
+            push(
+                &mut md,
+                &format!(
+                    "Strict-verdict failures of formula-satisfying candidates (before the first strict pass), by cause: {}.",
+                    causes.join(", ")
                 ),
             );
         }

@@ -39,6 +39,7 @@ fn result(record: u64, family: u32, seed: u64, first: Option<usize>, ks: &[usize
         first_success: first,
         strict_success: None,
         first_strict: None,
+        strict_failures: Default::default(),
         best_robustness: None,
         best_index: 0,
         sampling_s: 1.0,
@@ -104,9 +105,34 @@ fn success_at_k_reads_nested_prefixes_and_summaries_average_seeds() {
     assert!((s.per_family["sequential"][&16].mean - 100.0).abs() < 1e-12);
     // Scoring share = 0.01 / 1.01.
     assert!((s.scoring_share - 0.01 / 1.01).abs() < 1e-12);
-    // A missing seed marks the summary incomplete.
+    // A missing seed marks the summary incomplete, names the pair, and is
+    // not dropped from the rates: only tasks with every seed count.
     let partial = Summary::new(&spec(&ks, &[1, 2]), &rs[..3]);
     assert!(!partial.complete);
+    let missing = eval::missing_pairs(&spec(&ks, &[1, 2]), &rs[..3]);
+    assert_eq!(missing.len(), 1);
+    assert_eq!((missing[0].0.record, missing[0].1), (rs[3].key.record, rs[3].seed));
+    assert_eq!(partial.tasks, 1);
+    assert_eq!(partial.success[&16].per_seed.len(), 2);
+}
+
+#[test]
+fn compare_and_summary_print_the_same_rate() {
+    // 32 tasks x 3 seeds; 9 (task, seed) successes, 3 per seed: 9.375 %.
+    let ks = [1];
+    let seeds = [1007, 2027, 3407];
+    let rs: Vec<TaskResult> = (0..32u64)
+        .flat_map(|r| {
+            seeds.iter().enumerate().map(move |(i, &s)| {
+                let solved = r < 9 && r / 3 == i as u64;
+                result(r, 0, s, solved.then_some(0), &[1])
+            })
+        })
+        .collect();
+    let s = Summary::new(&spec(&ks, &seeds), &rs);
+    let c = eval::paired(("a", &rs, &ks), ("b", &rs, &ks)).unwrap();
+    assert_eq!(c.effects[0].a, 9.375);
+    assert_eq!(format!("{:.2}", c.effects[0].a), format!("{:.2}", s.success[&1].mean));
 }
 
 #[test]
@@ -392,8 +418,14 @@ fn the_strict_verdict_passes_stored_demonstrations_and_rejects_what_breaks_them(
     let scorer = TaskScorer::new(Domain::Panda).unwrap();
     assert!(scorer.robustness(&task, &rows) > 0.0);
     assert!(scorer.strict(&task, &rows));
+    assert_eq!(scorer.strict_failure(&task, &rows), None);
     rows[7] = 1.5;
     assert!(!scorer.strict(&task, &rows));
+    assert_eq!(scorer.strict_failure(&task, &rows), Some("control"));
+    rows[7] = u[0][0] as f32;
+    // Joint 1 pushed far past its limit (2.9 rad) at one step.
+    rows[14] = 4.0;
+    assert_eq!(scorer.strict_failure(&task, &rows), Some("joint_limits"));
 
     // AntMaze: a stored demonstration's actions executed in the rapier ant
     // from its start state satisfy the formula; standing still does not.
@@ -430,6 +462,7 @@ fn the_strict_verdict_passes_stored_demonstrations_and_rejects_what_breaks_them(
         !scorer.strict(&task, &still),
         "a standing ant does not follow it"
     );
+    assert_eq!(scorer.strict_failure(&task, &still), Some("formula"));
 }
 
 fn workspace_bin(name: &str) -> Command {
@@ -610,6 +643,51 @@ fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
         zero.to_str().unwrap(),
     ]));
     assert!(rep.join("success.png").exists() && rep.join("families.png").exists());
+    // The committed form of an evaluation, eval.json + tasks.jsonl.gz, is
+    // enough to rebuild the same report.
+    let kept = tmp.path().join("kept");
+    let kept_zero = tmp.path().join("kept-zero");
+    for (src, dst) in [(&out, &kept), (&zero, &kept_zero)] {
+        std::fs::create_dir_all(dst).unwrap();
+        std::fs::copy(src.join("eval.json"), dst.join("eval.json")).unwrap();
+        let text = std::fs::read(src.join("tasks.jsonl")).unwrap();
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut gz, &text).unwrap();
+        std::fs::write(dst.join("tasks.jsonl.gz"), gz.finish().unwrap()).unwrap();
+    }
+    let rep_kept = tmp.path().join("report-kept");
+    ok(&vtla_eval(&[
+        "report",
+        "--out",
+        rep_kept.to_str().unwrap(),
+        kept.to_str().unwrap(),
+        kept_zero.to_str().unwrap(),
+    ]));
+    let a = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    let b = std::fs::read_to_string(rep_kept.join("report.md")).unwrap()
+        .replace(kept_zero.to_str().unwrap(), zero.to_str().unwrap())
+        .replace(kept.to_str().unwrap(), out_s);
+    assert_eq!(a, b);
+    // An evaluation that lacks one seed is refused, not averaged without it.
+    let partial = tmp.path().join("partial");
+    std::fs::create_dir_all(&partial).unwrap();
+    std::fs::copy(out.join("eval.json"), partial.join("eval.json")).unwrap();
+    let kept: String = std::fs::read_to_string(out.join("tasks.jsonl"))
+        .unwrap()
+        .lines()
+        .filter(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["seed"] != 2027)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(partial.join("tasks.jsonl"), kept).unwrap();
+    let refused = vtla_eval(&[
+        "report",
+        "--out",
+        tmp.path().join("rep2").to_str().unwrap(),
+        partial.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(err.contains("is incomplete") && err.contains("seed 2027"), "{err}");
     let gr = tmp.path().join("ground");
     ok(&vtla_eval(&[
         "grounding",
@@ -640,6 +718,8 @@ fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
         .expect("top-5 metric");
     let v = top5["value"]["mean"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&v));
+    // Absolute top-5 hit has a chance level above 0: no p against 0.
+    assert!(top5["p_zero"].is_null(), "{top5}");
     // A run paired with itself differs by exactly zero in every metric.
     for m in gj["paired_vs_baseline"].as_array().unwrap() {
         assert_eq!(m["value"]["mean"].as_f64().unwrap(), 0.0, "{}", m["metric"]);
@@ -649,6 +729,7 @@ fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
         "attention-heatmap.png",
         "report.md",
         "grounding.jsonl",
+        "grounding-baseline.jsonl",
     ] {
         assert!(gr.join(f).exists(), "{f}");
     }

@@ -3,6 +3,11 @@
 
 mod cli_eval;
 mod evaluation;
+mod faults;
+mod fidelity;
 mod fixture;
+mod hand_values;
+mod linking;
 mod model;
+mod user_found;
 mod training;
