@@ -101,6 +101,11 @@ impl Progress {
         }
     }
 
+    /// Runs `f` with the bar hidden (for a log line that must not tear it).
+    pub fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
+        self.bar.suspend(f)
+    }
+
     /// Removes the bar from the terminal.
     pub fn finish(self) {
         self.bar.finish_and_clear();
@@ -130,23 +135,10 @@ impl Progress {
     }
 }
 
-/// `choice` as a libtorch device, logged at warn level with the reason
-/// (`--device auto` found a GPU or did not); `--device cuda` on a machine
-/// without one is a [`Refusal`].
+/// `choice` as a libtorch device ([`DeviceChoice::resolve`] logs what
+/// `auto` chose and why); a missing GPU is a [`Refusal`].
 pub fn resolve_device(choice: DeviceChoice) -> anyhow::Result<Device> {
-    let device = choice
-        .resolve()
-        .map_err(Refusal::new)?;
-    match (choice, device) {
-        (DeviceChoice::Auto, Device::Cuda(i)) => {
-            tracing::warn!("--device auto: running on CUDA GPU {i} (libtorch finds one)")
-        }
-        (DeviceChoice::Auto, _) => tracing::warn!(
-            "--device auto: running on the CPU (libtorch finds no CUDA GPU on this machine)"
-        ),
-        _ => tracing::info!("running on {device:?} (--device {choice:?})"),
-    }
-    Ok(device)
+    Ok(choice.resolve().map_err(Refusal::new)?)
 }
 
 /// Whether `err` is a refusal of the input (module docs): a [`Refusal`] or a

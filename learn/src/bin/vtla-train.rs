@@ -92,6 +92,10 @@ struct TrainArgs {
     /// Seed of every random draw.
     #[arg(long)]
     seed: Option<u64>,
+    /// Print the resolved config's parameter counts per part as JSON and exit
+    /// (nothing is trained or written).
+    #[arg(long)]
+    dry_run: bool,
     /// Stop after this many steps in total (with a checkpoint), as if interrupted.
     #[arg(long, hide = true)]
     stop_after: Option<u64>,
@@ -163,6 +167,20 @@ fn resolve(a: &TrainArgs, data: &Path) -> Result<RunConfig> {
 }
 
 fn run_train(a: &TrainArgs) -> Result<()> {
+    if a.dry_run {
+        let Some(data) = &a.data else {
+            bail!("--dry-run needs --data DIR (its domain picks the shapes)");
+        };
+        let config = resolve(a, data)?;
+        let doc = serde_json::json!({
+            "preset": config.preset,
+            "domain": config.domain,
+            "model": config.model.kind.name(),
+            "parameters": vtla_learn::model::parameter_counts(&config.model),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
     let (Some(data), Some(out)) = (&a.data, &a.out) else {
         bail!("--data DIR and --out RUN are required (see --help)");
     };
@@ -178,12 +196,14 @@ fn run_train(a: &TrainArgs) -> Result<()> {
     let opts = TrainOptions {
         data: data.clone(),
         out: out.clone(),
-        config,
+        config: config.clone(),
         device,
         stop_after: a.stop_after,
     };
     let mut decode: Option<Progress> = None;
     let mut steps: Option<Progress> = None;
+    let mut cpu_check = (device == tch::Device::Cpu && config.preset == Preset::Paper)
+        .then(|| (std::time::Instant::now(), 0u64, 0u64));
     let summary = train::train(&opts, &mut |ev| match ev {
         Event::Decoding(done, total) => {
             let pb = decode.get_or_insert_with(|| {
@@ -206,8 +226,19 @@ fn run_train(a: &TrainArgs) -> Result<()> {
             );
             pb.set_position(step);
             steps = Some(pb);
+            if let Some(c) = &mut cpu_check {
+                *c = (std::time::Instant::now(), step, total);
+            }
         }
         Event::Step(m) => {
+            if let Some((start, first, total)) = cpu_check.take() {
+                let secs = start.elapsed().as_secs_f64() / (m.step - first).max(1) as f64;
+                let line = paper_on_cpu_warning(secs, total.saturating_sub(m.step));
+                match &steps {
+                    Some(pb) => pb.suspend(|| tracing::warn!("{line}")),
+                    None => tracing::warn!("{line}"),
+                }
+            }
             if let Some(pb) = &mut steps {
                 pb.set_position(m.step);
                 pb.set_message(format!(
@@ -249,6 +280,16 @@ fn run_train(a: &TrainArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The warning of a `paper` run on the CPU, from the measured time a step.
+fn paper_on_cpu_warning(secs_per_step: f64, steps_left: u64) -> String {
+    let hours = secs_per_step * steps_left as f64 / 3600.0;
+    format!(
+        "the paper preset on the CPU: {secs_per_step:.1} s a step, about {hours:.0} h for the \
+         {steps_left} steps left; it is sized for a GPU (--device cuda), and --preset small \
+         trains on a CPU"
+    )
 }
 
 fn sample(a: &SampleArgs) -> Result<()> {
