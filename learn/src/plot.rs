@@ -195,15 +195,25 @@ pub fn success_curves(runs: &[Curve], title: &str, out: &Path) -> Result<()> {
         .x_label_area_size(40)
         .y_label_area_size(50)
         .build_cartesian_2d(
-            (0f64..kmax.log2().ceil()).with_key_points(log2_ticks(kmax)),
+            0f64..kmax.log2().ceil(),
             0f64..100f64,
         )
         .map_err(|e| err(e.to_string()))?;
+    // One label per power of two (`log2_ticks`); a tick plotters puts between
+    // two integers stays unlabelled, so no label repeats.
+    let ticks = log2_ticks(kmax);
     chart
         .configure_mesh()
+        .x_labels(ticks.len())
         .x_desc("K (candidates, log2)")
         .y_desc("Success@K (%)")
-        .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round() as u64))
+        .x_label_formatter(&|x| {
+            if ticks.iter().any(|t| (t - x).abs() < 1e-9) {
+                format!("{}", 2f64.powf(*x).round() as u64)
+            } else {
+                String::new()
+            }
+        })
         .draw()
         .map_err(|e| err(e.to_string()))?;
     for (i, (label, c)) in runs.iter().enumerate() {
