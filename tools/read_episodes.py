@@ -35,7 +35,18 @@ from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, S
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
+# Versions this reader reads: 2 stored the graph rows and a route as arrays of
+# arrays, 3 as arrays of objects (a schema-driven viewer rejects arrays of
+# arrays); `read_file` gives both as lists of rows.
+READ_VERSIONS = (2, 3)
+# Field order of the version-3 row objects (the order of version 2's arrays).
+ROW_FIELDS = {
+    "features": ("type", "t_start", "t_end", "ap_type", "object_id", "shape", "left"),
+    "edges": ("child", "parent"),
+    "object_nodes": ("node", "id"),
+    "route": ("row", "col"),
+}
 MAGIC = b"\x89MCAP0\r\n"
 SHAPES = {
     "panda": {"q": (65, 7), "u": (64, 7), "ee": (65, 3), "hand_axis": (65, 3)},
@@ -59,6 +70,13 @@ def array(a):
         raise ValueError(f"dtype {a['dtype']!r}, expected '<f8'")
     v = np.frombuffer(base64.b64decode(a["data"], validate=True), dtype="<f8")
     return v.reshape(a["shape"])
+
+
+def rows(items, field):
+    """Rows of a graph table or route as lists, from either format version:
+    version 3 objects (fields in `ROW_FIELDS[field]` order) or version 2 arrays."""
+    names = ROW_FIELDS[field]
+    return [[r[k] for k in names] if isinstance(r, dict) else list(r) for r in items]
 
 
 def image(msg):
@@ -185,6 +203,11 @@ def read_file(path):
                 idx, start, end = int(m["index"]), int(m["start_ns"]), int(m["end_ns"])
             except (KeyError, TypeError, ValueError) as e:
                 raise EpisodeError(path, at, f"/vtla/record message lacks {e}") from None
+            g = m.get("graph")
+            if isinstance(g, dict):
+                for k in ("features", "edges", "object_nodes"):
+                    if k in g:
+                        g[k] = rows(g[k], k)
             eps[idx] = {"record": m, "demos": [], "images": {}, "calibrations": {}, "robustness": [],
                         "robustness_plotted": [], "tf": 0, "window": (start, end), "offset": at}
     windows = sorted((e["window"][0], e["window"][1], i) for i, e in eps.items())
@@ -197,6 +220,7 @@ def read_file(path):
             if topic == "/vtla/demo":
                 ep["demos"].append({"demo": msg["demo"], "robustness": msg["robustness"],
                                     "scalars": msg["scalars"], "offset": at,
+                                    "route": rows(msg.get("route", []), "route"),
                                     **{k: array(v) for k, v in msg["arrays"].items()}})
             elif topic == "/vtla/robustness":
                 flag = int(msg["inf"])
@@ -223,9 +247,9 @@ def _index(root):
         raise EpisodeError(path, 0, f"cannot read: {e.strerror}") from None
     except json.JSONDecodeError as e:
         raise EpisodeError(path, e.pos, f"not JSON: {e.msg}") from None
-    if index.get("format_version") != FORMAT_VERSION:
+    if index.get("format_version") not in READ_VERSIONS:
         raise EpisodeError(path, 0, f"format_version {index.get('format_version')!r}, "
-                           f"this reader reads {FORMAT_VERSION}")
+                           f"this reader reads {', '.join(map(str, READ_VERSIONS))}")
     return index
 
 
@@ -235,7 +259,7 @@ def read_dataset(root):
         yield from read_file(Path(root) / name)
 
 
-def _check_file(path, domain, expected):
+def _check_file(path, domain, expected, version):
     """Problems of one episode file, as strings "FILE: byte N: what"; and the records seen."""
     seen = []
     problems = []
@@ -252,8 +276,8 @@ def _check_file(path, domain, expected):
         if e is None:
             bad(at, f"record {i} is not in index.json")
             continue
-        if rec.get("format_version") != FORMAT_VERSION:
-            bad(at, f"record {i}: format_version {rec.get('format_version')!r}")
+        if rec.get("format_version") != version:
+            bad(at, f"record {i}: format_version {rec.get('format_version')!r}, index.json says {version}")
         if (rec["formula_id"], rec["split"]) != (e["formula_id"], e["split"]):
             bad(at, f"record {i}: formula id / split differ from index.json")
         if not len(ep["demos"]) == rec["demos"] == e["demos"] >= 1:
@@ -303,7 +327,8 @@ def check(root):
     problems, seen = [], []
     for name in index["files"]:
         try:
-            p, s = _check_file(root / name, domain, {k: v for k, v in expected.items() if v["file"] == name})
+            p, s = _check_file(root / name, domain, {k: v for k, v in expected.items() if v["file"] == name},
+                               index["format_version"])
         except EpisodeError as e:
             problems.append(str(e))
             continue

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use super::format::{DatasetIndex, FORMAT_VERSION, IndexEntry};
+use super::format::{DatasetIndex, FORMAT_VERSION, IndexEntry, readable_version};
 use super::reader::io_err;
 use super::{Episode, EpisodeError, EpisodeReader, Result};
 
@@ -37,7 +37,7 @@ impl Dataset {
                 path: path.clone(),
                 reason: e.to_string(),
             })?;
-        if index.format_version != FORMAT_VERSION {
+        if !readable_version(index.format_version) {
             return Err(EpisodeError::Version {
                 path,
                 found: index.format_version,

@@ -56,13 +56,16 @@ pub enum EpisodeError {
         reason: String,
     },
     /// The file or dataset is of another format version.
-    #[error("{path}: episode format version {found}, this reader reads version {expected}")]
+    #[error(
+        "{path}: episode format version {found}, this reader reads versions {oldest} to {expected}",
+        oldest = super::format::OLDEST_READ_VERSION
+    )]
     Version {
         /// The file.
         path: PathBuf,
         /// Version found.
         found: u32,
-        /// Version this reader reads.
+        /// Newest version this reader reads (from `OLDEST_READ_VERSION` up).
         expected: u32,
     },
     /// The dataset index is malformed or refers to something missing.

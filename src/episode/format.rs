@@ -15,8 +15,24 @@ use crate::scene::SceneObject;
 use crate::stl::{ApTable, Formula};
 
 /// Version of the episode format (the `vtla.*` JSON schemas, topics and
-/// index layout). Bumped on any incompatible change.
-pub const FORMAT_VERSION: u32 = 2;
+/// index layout) that the writer writes. Bumped on any incompatible change.
+///
+/// Version 3: the schemas have no array of arrays (a Foxglove-family viewer
+/// rejects a channel whose schema has one), so the graph's `features`,
+/// `edges`, `object_nodes` and a demonstration's `route` are arrays of
+/// objects ([`NodeRow`], [`EdgeRow`], [`ObjectNodeRow`], [`CellRow`]).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The oldest format version the readers still read: version 2 differs from
+/// 3 only in storing those four fields as arrays of arrays, and their
+/// deserialisation accepts both forms.
+pub const OLDEST_READ_VERSION: u32 = 2;
+
+/// Whether the readers read format version `v`
+/// ([`OLDEST_READ_VERSION`]`..=`[`FORMAT_VERSION`]).
+pub fn readable_version(v: u32) -> bool {
+    (OLDEST_READ_VERSION..=FORMAT_VERSION).contains(&v)
+}
 
 /// MCAP profile string of episode files.
 pub const PROFILE: &str = "vtla-episodes";
@@ -200,15 +216,169 @@ impl NdArray {
 }
 
 /// The task graph in the model's coordinate-free form (see
-/// [`crate::stl::TaskGraph`]).
+/// [`crate::stl::TaskGraph`]). In memory as rows; in JSON (version 3) as
+/// arrays of objects, one object per row, and read from either form.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GraphMsg {
     /// Node features `[type, t_start, t_end, ap_type, object_id, shape, left]`, BFS order.
+    #[serde(
+        serialize_with = "rows::serialize::<NodeRow, _, _>",
+        deserialize_with = "rows::deserialize::<NodeRow, _, _>"
+    )]
     pub features: Vec<[f32; 7]>,
     /// Edges child -> parent.
+    #[serde(
+        serialize_with = "rows::serialize::<EdgeRow, _, _>",
+        deserialize_with = "rows::deserialize::<EdgeRow, _, _>"
+    )]
     pub edges: Vec<[usize; 2]>,
     /// `(node, object id)` of object-referencing predicate nodes.
+    #[serde(
+        serialize_with = "rows::serialize::<ObjectNodeRow, _, _>",
+        deserialize_with = "rows::deserialize::<ObjectNodeRow, _, _>"
+    )]
     pub object_nodes: Vec<(usize, u32)>,
+}
+
+/// One node's features in JSON (`graph.features[k]`, version 3); version 2
+/// stored the same seven numbers as an array in this order.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NodeRow {
+    /// Node type code (pred 0, not 1, and 2, or 3, F 4, G 5, U 6, true 7, false 8).
+    #[serde(rename = "type")]
+    pub kind: f32,
+    /// Interval start, or -1.
+    pub t_start: f32,
+    /// Interval end, or -1.
+    pub t_end: f32,
+    /// 0 reach, 1 obstacle, or -1.
+    pub ap_type: f32,
+    /// Object identity, or -1.
+    pub object_id: f32,
+    /// Cube 0, sphere 1, disc 2, or -1.
+    pub shape: f32,
+    /// 1 for the first argument of an Until, else -1.
+    pub left: f32,
+}
+
+impl From<[f32; 7]> for NodeRow {
+    fn from(f: [f32; 7]) -> NodeRow {
+        let [kind, t_start, t_end, ap_type, object_id, shape, left] = f;
+        NodeRow {
+            kind,
+            t_start,
+            t_end,
+            ap_type,
+            object_id,
+            shape,
+            left,
+        }
+    }
+}
+
+impl From<NodeRow> for [f32; 7] {
+    fn from(r: NodeRow) -> [f32; 7] {
+        [
+            r.kind,
+            r.t_start,
+            r.t_end,
+            r.ap_type,
+            r.object_id,
+            r.shape,
+            r.left,
+        ]
+    }
+}
+
+/// One edge in JSON (`graph.edges[k]`, version 3; version 2: `[child, parent]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EdgeRow {
+    /// Child node.
+    pub child: usize,
+    /// Parent node.
+    pub parent: usize,
+}
+
+impl From<[usize; 2]> for EdgeRow {
+    fn from([child, parent]: [usize; 2]) -> EdgeRow {
+        EdgeRow { child, parent }
+    }
+}
+
+impl From<EdgeRow> for [usize; 2] {
+    fn from(r: EdgeRow) -> [usize; 2] {
+        [r.child, r.parent]
+    }
+}
+
+/// One object-referencing node in JSON (`graph.object_nodes[k]`, version 3;
+/// version 2: `[node, id]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectNodeRow {
+    /// Node index.
+    pub node: usize,
+    /// Object identity `O<id>`.
+    pub id: u32,
+}
+
+impl From<(usize, u32)> for ObjectNodeRow {
+    fn from((node, id): (usize, u32)) -> ObjectNodeRow {
+        ObjectNodeRow { node, id }
+    }
+}
+
+impl From<ObjectNodeRow> for (usize, u32) {
+    fn from(r: ObjectNodeRow) -> (usize, u32) {
+        (r.node, r.id)
+    }
+}
+
+/// One maze cell of a route in JSON (`route[k]`, version 3; version 2: `[row, col]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellRow {
+    /// Row.
+    pub row: usize,
+    /// Column.
+    pub col: usize,
+}
+
+impl From<[usize; 2]> for CellRow {
+    fn from([row, col]: [usize; 2]) -> CellRow {
+        CellRow { row, col }
+    }
+}
+
+impl From<CellRow> for [usize; 2] {
+    fn from(r: CellRow) -> [usize; 2] {
+        [r.row, r.col]
+    }
+}
+
+/// Rows stored through a row object `R`: written as objects; read from
+/// objects (version 3) or from arrays (version 2: serde reads a struct from a
+/// JSON array of its fields in order).
+mod rows {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<R, T, S>(v: &[T], s: S) -> Result<S::Ok, S::Error>
+    where
+        R: From<T> + Serialize,
+        T: Copy,
+        S: Serializer,
+    {
+        s.collect_seq(v.iter().map(|&x| R::from(x)))
+    }
+
+    pub fn deserialize<'de, R, T, D>(d: D) -> Result<Vec<T>, D::Error>
+    where
+        R: Deserialize<'de> + Into<T>,
+        D: Deserializer<'de>,
+    {
+        Ok(Vec::<R>::deserialize(d)?
+            .into_iter()
+            .map(Into::into)
+            .collect())
+    }
 }
 
 impl GraphMsg {
@@ -317,7 +487,11 @@ pub struct DemoMsg {
     pub arrays: BTreeMap<String, NdArray>,
     /// Scalars: Panda `clearance`; AntMaze `final_distance`.
     pub scalars: BTreeMap<String, f64>,
-    /// AntMaze: planned cell route `[row, col]`; empty for Panda.
+    /// AntMaze: planned cell route `[row, col]` (JSON: [`CellRow`] objects); empty for Panda.
+    #[serde(
+        serialize_with = "rows::serialize::<CellRow, _, _>",
+        deserialize_with = "rows::deserialize::<CellRow, _, _>"
+    )]
     pub route: Vec<[usize; 2]>,
 }
 
@@ -326,16 +500,18 @@ pub struct DemoMsg {
 ///
 /// JSON has no infinity and a Foxglove-family plot draws only numbers, so an
 /// infinite value (an empty `F`/`U`/`G` window near the horizon) is carried
-/// as a finite stand-in in `rho` plus the flag `inf`: the stand-in is the
-/// largest finite `|rho|` of the same trace with the infinity's sign (`0`
-/// when no step is finite), so the plot keeps its scale.
+/// as a finite stand-in in `rho` plus the flag `inf`: the stand-in of `+inf`
+/// is the largest finite value of the same trace, that of `-inf` the
+/// smallest (`0` when no step is finite), so the plot's y range stays the
+/// trace's finite range (format version 3; version 2 used `+-max |rho|`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobustnessMsg {
     /// Record index.
     pub index: u64,
     /// Step.
     pub t: u32,
-    /// `rho(tau, t)` when finite (`inf == 0`); the plotted stand-in otherwise.
+    /// `rho(tau, t)` when finite (`inf == 0`); the plotted stand-in otherwise
+    /// (the trace's largest finite value for `+inf`, its smallest for `-inf`).
     pub rho: f64,
     /// `+1` / `-1` when the value is `+inf` / `-inf`, else `0`.
     pub inf: i8,
@@ -345,26 +521,25 @@ impl RobustnessMsg {
     /// The messages of a whole robustness trace `rhos` (step `t` = position)
     /// of record `index`, infinities replaced by the trace's stand-in.
     pub fn trace(index: u64, rhos: &[f64]) -> Vec<RobustnessMsg> {
-        let bound = rhos
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let finite = || rhos.iter().copied().filter(|v| v.is_finite());
+        let (lo, hi) = match finite().next() {
+            Some(first) => finite().fold((first, first), |(lo, hi), v| (lo.min(v), hi.max(v))),
+            None => (0.0, 0.0),
+        };
         rhos.iter()
             .enumerate()
             .map(|(t, &rho)| {
-                let inf = if rho.is_infinite() {
-                    rho.signum() as i8
+                let (rho, inf) = if rho == f64::INFINITY {
+                    (hi, 1)
+                } else if rho == f64::NEG_INFINITY {
+                    (lo, -1)
                 } else {
-                    0
+                    (rho, 0)
                 };
                 RobustnessMsg {
                     index,
                     t: t as u32,
-                    rho: if inf == 0 {
-                        rho
-                    } else {
-                        f64::from(inf) * bound
-                    },
+                    rho,
                     inf,
                 }
             })
@@ -381,21 +556,22 @@ impl RobustnessMsg {
     }
 }
 
-/// JSON schema (draft 2020-12) text of `vtla.Record` v2.
+/// JSON schema (draft 2020-12) text of `vtla.Record` v3.
 ///
 /// The three `vtla.*` schemas follow what Foxglove-family viewers accept:
 /// one plain `type` per field (`integer`, `number`, `string`, `object`,
-/// `array` with `items`), no `const`, no `enum`, no type lists. Fields that
+/// `array` with `items`, never an array of arrays), no `const`, no `enum`, no
+/// type lists. Fields that
 /// may be `null` (`views[].calibration`, `views[].raster_rect`,
 /// `tokens[].per_view`) are left out of `properties` rather than typed with a
 /// list.
-pub const RECORD_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Record/2","title":"vtla.Record","type":"object","properties":{"format_version":{"type":"integer"},"domain":{"type":"string"},"index":{"type":"integer"},"seed":{"type":"integer"},"start_ns":{"type":"integer"},"end_ns":{"type":"integer"},"family":{"type":"string"},"family_code":{"type":"integer"},"formula":{"type":"string"},"formula_json":{"type":"object"},"formula_id":{"type":"string"},"split":{"type":"string"},"objects":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"role":{"type":"string"},"shape":{"type":"string"},"centre":{"type":"array","items":{"type":"number"}},"size":{"type":"number"}}}},"aps":{"type":"object","additionalProperties":{"type":"object","properties":{"ap_type":{"type":"string"}}}},"graph":{"type":"object","properties":{"features":{"type":"array","items":{"type":"array","items":{"type":"number"}}},"edges":{"type":"array","items":{"type":"array","items":{"type":"integer"}}},"object_nodes":{"type":"array","items":{"type":"array","items":{"type":"integer"}}}}},"palettes":{"type":"object","additionalProperties":{"type":"object","additionalProperties":{"type":"array","items":{"type":"integer"}}}},"views":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"images":{"type":"object","additionalProperties":{"type":"string"}}}}},"tokens":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"grid":{"type":"integer"},"view_major":{"type":"array","items":{"type":"integer"}}}}},"demos":{"type":"integer"},"extra":{"type":"object"}},"required":["format_version","domain","index","seed","start_ns","end_ns","family","family_code","formula","formula_json","formula_id","split","objects","aps","graph","palettes","views","tokens","demos","extra"]}"#;
+pub const RECORD_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Record/3","title":"vtla.Record","type":"object","properties":{"format_version":{"type":"integer"},"domain":{"type":"string"},"index":{"type":"integer"},"seed":{"type":"integer"},"start_ns":{"type":"integer"},"end_ns":{"type":"integer"},"family":{"type":"string"},"family_code":{"type":"integer"},"formula":{"type":"string"},"formula_json":{"type":"object"},"formula_id":{"type":"string"},"split":{"type":"string"},"objects":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"role":{"type":"string"},"shape":{"type":"string"},"centre":{"type":"array","items":{"type":"number"}},"size":{"type":"number"}}}},"aps":{"type":"object","additionalProperties":{"type":"object","properties":{"ap_type":{"type":"string"}}}},"graph":{"type":"object","properties":{"features":{"type":"array","items":{"type":"object","properties":{"type":{"type":"number"},"t_start":{"type":"number"},"t_end":{"type":"number"},"ap_type":{"type":"number"},"object_id":{"type":"number"},"shape":{"type":"number"},"left":{"type":"number"}}}},"edges":{"type":"array","items":{"type":"object","properties":{"child":{"type":"integer"},"parent":{"type":"integer"}}}},"object_nodes":{"type":"array","items":{"type":"object","properties":{"node":{"type":"integer"},"id":{"type":"integer"}}}}}},"palettes":{"type":"object","additionalProperties":{"type":"object","additionalProperties":{"type":"array","items":{"type":"integer"}}}},"views":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"width":{"type":"integer"},"height":{"type":"integer"},"images":{"type":"object","additionalProperties":{"type":"string"}}}}},"tokens":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"grid":{"type":"integer"},"view_major":{"type":"array","items":{"type":"integer"}}}}},"demos":{"type":"integer"},"extra":{"type":"object"}},"required":["format_version","domain","index","seed","start_ns","end_ns","family","family_code","formula","formula_json","formula_id","split","objects","aps","graph","palettes","views","tokens","demos","extra"]}"#;
 
-/// JSON schema text of `vtla.Demonstration` v2 (rules as [`RECORD_SCHEMA`]).
-pub const DEMO_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Demonstration/2","title":"vtla.Demonstration","type":"object","properties":{"format_version":{"type":"integer"},"index":{"type":"integer"},"demo":{"type":"integer"},"robustness":{"type":"number"},"arrays":{"type":"object","additionalProperties":{"type":"object","properties":{"shape":{"type":"array","items":{"type":"integer"}},"dtype":{"type":"string"},"data":{"type":"string"}},"required":["shape","dtype","data"]}},"scalars":{"type":"object","additionalProperties":{"type":"number"}},"route":{"type":"array","items":{"type":"array","items":{"type":"integer"}}}},"required":["format_version","index","demo","robustness","arrays","scalars","route"]}"#;
+/// JSON schema text of `vtla.Demonstration` v3 (rules as [`RECORD_SCHEMA`]).
+pub const DEMO_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Demonstration/3","title":"vtla.Demonstration","type":"object","properties":{"format_version":{"type":"integer"},"index":{"type":"integer"},"demo":{"type":"integer"},"robustness":{"type":"number"},"arrays":{"type":"object","additionalProperties":{"type":"object","properties":{"shape":{"type":"array","items":{"type":"integer"}},"dtype":{"type":"string"},"data":{"type":"string"}},"required":["shape","dtype","data"]}},"scalars":{"type":"object","additionalProperties":{"type":"number"}},"route":{"type":"array","items":{"type":"object","properties":{"row":{"type":"integer"},"col":{"type":"integer"}}}}},"required":["format_version","index","demo","robustness","arrays","scalars","route"]}"#;
 
-/// JSON schema text of `vtla.Robustness` v2 (rules as [`RECORD_SCHEMA`]).
-pub const ROBUSTNESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Robustness/2","title":"vtla.Robustness","type":"object","properties":{"index":{"type":"integer"},"t":{"type":"integer"},"rho":{"type":"number"},"inf":{"type":"integer"}},"required":["index","t","rho","inf"]}"#;
+/// JSON schema text of `vtla.Robustness` v3 (rules as [`RECORD_SCHEMA`]).
+pub const ROBUSTNESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","$id":"vtla.Robustness/3","title":"vtla.Robustness","type":"object","properties":{"index":{"type":"integer"},"t":{"type":"integer"},"rho":{"type":"number"},"inf":{"type":"integer"}},"required":["index","t","rho","inf"]}"#;
 
 /// One record's entry in a dataset index.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -5,7 +5,8 @@
 //! (`episodes-NNNNN.json`), the merged [`DatasetIndex`] (`index.json`:
 //! record -> file, time window, formula id, family, split), `dataset.toml`
 //! (the resolved generation config) and `summary.json`. The format is
-//! versioned ([`FORMAT_VERSION`]) and described in `docs/episode-format.md`.
+//! versioned ([`FORMAT_VERSION`]; the readers also read every version from
+//! [`OLDEST_READ_VERSION`]) and described in `docs/episode-format.md`.
 //!
 //! Principal types:
 //! - [`Dataset`]: opens a directory, reads `index.json`, random access by
@@ -36,7 +37,7 @@
 //! ```
 //!
 //! Limitations: the reader reads files written by `vtla-datagen` (format
-//! version 1, chunked, with a summary section); it does not read arbitrary
+//! versions 2 and 3, chunked, with a summary section); it does not read arbitrary
 //! MCAP files or the Foxglove-only topics (`/scene`, `/robot`, `/tf`, `/vtla/task`).
 
 mod dataset;
@@ -49,7 +50,7 @@ pub use dataset::{Dataset, INDEX_FILE};
 pub use decoded::{Array, Demonstration, Episode, EpisodeImage};
 pub use error::{EpisodeError, Result};
 pub use format::{
-    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, RecordMsg, formula_id,
-    split_of,
+    DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, OLDEST_READ_VERSION,
+    RecordMsg, formula_id, readable_version, split_of,
 };
 pub use reader::{EpisodeReader, FILE_METADATA, FileInfo};

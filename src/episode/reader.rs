@@ -12,7 +12,7 @@ use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryRead
 
 use super::decoded::{Demonstration, Episode, EpisodeImage};
 use super::format::{
-    DemoMsg, Domain, FORMAT_VERSION, RecordMsg, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
+    DemoMsg, Domain, FORMAT_VERSION, RecordMsg, readable_version, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
     TOPIC_ROBUSTNESS,
 };
 use super::{EpisodeError, Result};
@@ -255,7 +255,7 @@ impl EpisodeReader {
         let format_version: u32 = get("format_version")?
             .parse()
             .map_err(|e| bad(format!("format_version: {e}")))?;
-        if format_version != FORMAT_VERSION {
+        if !readable_version(format_version) {
             return Err(EpisodeError::Version {
                 path: self.path.clone(),
                 found: format_version,
@@ -373,7 +373,7 @@ impl EpisodeReader {
                 if topic == TOPIC_RECORD {
                     let m: RecordMsg =
                         serde_json::from_slice(&data).map_err(|e| msg_err(e.to_string()))?;
-                    if m.format_version != FORMAT_VERSION {
+                    if !readable_version(m.format_version) {
                         return Err(EpisodeError::Version {
                             path: self.path.clone(),
                             found: m.format_version,

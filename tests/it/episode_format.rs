@@ -122,3 +122,86 @@ fn bad_inputs_name_the_path_and_offset() {
     let e = ds.get(0).unwrap_err();
     assert!(e.to_string().contains("a.mcap"), "{e}");
 }
+
+#[test]
+fn version_2_rows_read_and_version_3_writes_objects() {
+    use vtla::episode::format::{DemoMsg, GraphMsg};
+    // Version 2 stored rows as arrays of arrays, version 3 as objects; both read the same.
+    let v2 = r#"{"features":[[4,10,40,-1,-1,-1,-1],[0,-1,-1,0,3,1,-1]],"edges":[[1,0]],"object_nodes":[[1,3]]}"#;
+    let v3 = r#"{"features":[{"type":4,"t_start":10,"t_end":40,"ap_type":-1,"object_id":-1,"shape":-1,"left":-1},{"type":0,"t_start":-1,"t_end":-1,"ap_type":0,"object_id":3,"shape":1,"left":-1}],"edges":[{"child":1,"parent":0}],"object_nodes":[{"node":1,"id":3}]}"#;
+    let a: GraphMsg = serde_json::from_str(v2).unwrap();
+    let b: GraphMsg = serde_json::from_str(v3).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.features[0], [4.0, 10.0, 40.0, -1.0, -1.0, -1.0, -1.0]);
+    assert_eq!(a.features[1], [0.0, -1.0, -1.0, 0.0, 3.0, 1.0, -1.0]);
+    assert_eq!((a.edges[0], a.object_nodes[0]), ([1, 0], (1, 3)));
+    // Written as objects, so a schema-driven viewer sees no array of arrays.
+    let out: serde_json::Value = serde_json::to_value(&a).unwrap();
+    assert_eq!(out, serde_json::from_str::<serde_json::Value>(v3).unwrap());
+    // A row of the wrong length is an error, not a silent truncation.
+    assert!(
+        serde_json::from_str::<GraphMsg>(
+            r#"{"features":[[4,10,40]],"edges":[],"object_nodes":[]}"#
+        )
+        .is_err()
+    );
+
+    let demo = |route: &str| {
+        format!(
+            r#"{{"format_version":2,"index":0,"demo":0,"robustness":0.5,"arrays":{{}},"scalars":{{}},"route":{route}}}"#
+        )
+    };
+    let d2: DemoMsg = serde_json::from_str(&demo("[[1,2],[3,4]]")).unwrap();
+    let d3: DemoMsg =
+        serde_json::from_str(&demo(r#"[{"row":1,"col":2},{"row":3,"col":4}]"#)).unwrap();
+    assert_eq!(d2.route, vec![[1, 2], [3, 4]]);
+    assert_eq!(d2, d3);
+    assert_eq!(
+        serde_json::to_value(&d2).unwrap()["route"],
+        serde_json::json!([{"row": 1, "col": 2}, {"row": 3, "col": 4}])
+    );
+}
+
+/// Datasets written in format version 2 (`tests/data/episodes-v2/`, one small
+/// dataset per domain made by the version-2 writer) still read: every record,
+/// its graph rows (stored as arrays of arrays) equal to the graph rebuilt
+/// from its formula and predicate table, and every demonstration.
+#[test]
+fn regress_version_2_datasets_still_read() {
+    use vtla::episode::format::GraphMsg;
+    use vtla::stl::TaskGraph;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/episodes-v2");
+    for (domain, arrays) in [
+        ("panda", &["q", "u", "ee", "hand_axis"][..]),
+        ("antmaze", &["observations", "actions", "xy"][..]),
+    ] {
+        let ds = Dataset::open(root.join(domain)).unwrap();
+        assert_eq!(ds.index().format_version, 2);
+        assert!(!ds.is_empty());
+        for k in 0..ds.len() {
+            let ep = ds.get(k).unwrap();
+            assert_eq!(ep.record.format_version, 2);
+            let g = TaskGraph::new(&ep.record.formula_json, &ep.record.aps).unwrap();
+            assert_eq!(
+                GraphMsg::from_graph(&g),
+                ep.record.graph,
+                "{domain} record {}",
+                ep.index()
+            );
+            assert!(!ep.record.graph.edges.is_empty());
+            assert!(!ep.demos.is_empty());
+            for d in &ep.demos {
+                for a in arrays {
+                    assert!(d.arrays.contains_key(*a), "{domain}: {a}");
+                }
+                if domain == "antmaze" {
+                    // The route starts at the record's start cell.
+                    let start = &ep.record.extra["start_cell"];
+                    assert_eq!(serde_json::json!(d.route[0]), *start);
+                } else {
+                    assert!(d.route.is_empty());
+                }
+            }
+        }
+    }
+}

@@ -2,7 +2,8 @@
 //! layouts (the viewer's rules are listed in `../shared/REFERENCE.md`
 //! section 7): every JSON schema the writer registers uses one plain `type`
 //! per field (no `const`, no type-less `enum`, no type lists, `array` with
-//! `items`), every JSON message fits its schema's types (so no infinities or
+//! `items` and never an array of arrays: the viewer rejects the channel with
+//! `Unsupported type "array" for array item`), every JSON message fits its schema's types (so no infinities or
 //! `null`s reach a plot), and each layout points only at topics and frames
 //! its domain's files have, with preloading on and the 3D view centred on the
 //! scene through `targetOffset`.
@@ -44,6 +45,9 @@ fn schema_violations(s: &Value, at: &str, out: &mut Vec<String>) {
     };
     match ty {
         "array" => match obj.get("items") {
+            Some(items) if items.get("type").and_then(Value::as_str) == Some("array") => {
+                out.push(format!("{at}: array of arrays"));
+            }
             Some(items) => schema_violations(items, &format!("{at}/items"), out),
             None => out.push(format!("{at}: array without items")),
         },
@@ -285,9 +289,11 @@ fn regress_infinite_robustness_is_plotted_finite_with_a_flag() {
     let rhos = [0.25, -0.5, f64::INFINITY, f64::NEG_INFINITY];
     let m = RobustnessMsg::trace(7, &rhos);
     let json: Vec<Value> = m.iter().map(|x| serde_json::to_value(x).unwrap()).collect();
-    // Every `rho` a JSON number; infinities at +-max|finite| = +-0.5 with their flag.
+    // Every `rho` a JSON number; +inf at the largest finite value (0.25),
+    // -inf at the smallest (-0.5), each with its flag: the plot's y range is
+    // the finite range.
     let plotted: Vec<f64> = json.iter().map(|j| j["rho"].as_f64().unwrap()).collect();
-    assert_eq!(plotted, [0.25, -0.5, 0.5, -0.5]);
+    assert_eq!(plotted, [0.25, -0.5, 0.25, -0.5]);
     let flags: Vec<i64> = json.iter().map(|j| j["inf"].as_i64().unwrap()).collect();
     assert_eq!(flags, [0, 0, 1, -1]);
     let back: Vec<f64> = m.iter().map(RobustnessMsg::value).collect();
@@ -295,4 +301,51 @@ fn regress_infinite_robustness_is_plotted_finite_with_a_flag() {
     // No finite step at all: the stand-in is 0.
     let m = RobustnessMsg::trace(0, &[f64::NEG_INFINITY]);
     assert_eq!((m[0].rho, m[0].inf), (0.0, -1));
+    // AntMaze-like: finite values in [1, 3], -inf drawn at 1, not at -3.
+    let m = RobustnessMsg::trace(0, &[3.0, 1.0, f64::NEG_INFINITY]);
+    assert_eq!((m[2].rho, m[2].inf), (1.0, -1));
+}
+
+#[test]
+fn regress_array_of_arrays_fails_the_schema_rules() {
+    // Version 2's `route` and `graph.edges`, which the viewer rejected with
+    // `Unsupported type "array" for array item route`.
+    let v2: Value = serde_json::from_str(
+        r#"{"type":"object","properties":{"route":{"type":"array","items":{"type":"array","items":{"type":"integer"}}},"graph":{"type":"object","properties":{"edges":{"type":"array","items":{"type":"array","items":{"type":"integer"}}}}}}}"#,
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    schema_violations(&v2, "v2", &mut out);
+    assert_eq!(
+        out,
+        [
+            "v2/properties/graph/properties/edges: array of arrays",
+            "v2/properties/route: array of arrays"
+        ]
+    );
+    // The current schemas: none anywhere (the file-based tests check the
+    // registered ones; these are the constants themselves).
+    for text in [
+        vtla::episode::format::RECORD_SCHEMA,
+        vtla::episode::format::DEMO_SCHEMA,
+        vtla::episode::format::ROBUSTNESS_SCHEMA,
+    ] {
+        let mut out = Vec::new();
+        schema_violations(&serde_json::from_str(text).unwrap(), "schema", &mut out);
+        assert!(out.is_empty(), "{out:?}");
+    }
+}
+
+#[test]
+fn regress_plot_legend_outside_and_records_not_joined() {
+    for name in ["vtla-layout.json", "vtla-antmaze-layout.json"] {
+        let l = layout(name);
+        let plot = &l["configById"]["Plot!robustness"];
+        // A floating legend covers the top of the plot; `top` is a row above it.
+        assert_eq!(plot["legendDisplay"].as_str(), Some("top"), "{name}");
+        // A line would join one record's last step to the next record's first.
+        for p in plot["paths"].as_array().unwrap() {
+            assert_eq!(p["showLine"].as_bool(), Some(false), "{name}: {p}");
+        }
+    }
 }
