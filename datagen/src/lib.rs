@@ -13,6 +13,8 @@
 //!   follower, A* planner, four task families with calibrated, verified formulas.
 //! - [`episode`]: MCAP episode writer, dataset driver (sharding, resume,
 //!   index); read back with [`vtla::episode`].
+//! - [`scene_file`]: a user's own scene and task as TOML, checked by the
+//!   generator's own rules, and a stored record written as one.
 //! - [`task_list`]: the sampled scene and task of every record, as
 //!   `datagen tasks` lists them (no solving, simulating or rendering).
 //! - [`seed`]: per-record RNGs, the determinism contract ([`seed::record_rng`]).
@@ -24,5 +26,6 @@ pub mod episode;
 pub mod panda;
 pub mod render;
 pub mod seed;
+pub mod scene_file;
 pub mod summary;
 pub mod task_list;

@@ -136,6 +136,19 @@ impl AntEpisodes {
 
     /// Writes record `rec` into its time window.
     pub fn write_record(&mut self, w: &mut EpisodeWriter, rec: &AntRecord) -> Result<StageTimes> {
+        let family = serde_name(&rec.family);
+        self.write_labelled(w, rec, &family, u32::from(rec.family_code))
+    }
+
+    /// [`Self::write_record`] with the record's family name and code given
+    /// (a scene file's task has no dataset family: `user`, 255).
+    pub fn write_labelled(
+        &mut self,
+        w: &mut EpisodeWriter,
+        rec: &AntRecord,
+        family: &str,
+        family_code: u32,
+    ) -> Result<StageTimes> {
         let mut times = StageTimes::default();
         let domain = Domain::Antmaze;
         let t0 = rec.index * domain.window_ns();
@@ -222,8 +235,8 @@ impl AntEpisodes {
             seed: rec.seed,
             start_ns: t0,
             end_ns: t0 + domain.window_ns(),
-            family: serde_name(&rec.family),
-            family_code: u32::from(rec.family_code),
+            family: family.to_owned(),
+            family_code,
             formula: rec.formula.clone(),
             formula_json: formula.clone(),
             split: split_of(&fid).to_owned(),

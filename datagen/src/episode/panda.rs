@@ -143,6 +143,20 @@ impl PandaEpisodes {
         rec: &PandaRecord,
         seed: u64,
     ) -> Result<StageTimes> {
+        let family = serde_name(&rec.family);
+        self.write_labelled(w, rec, seed, &family, u32::from(rec.family_code))
+    }
+
+    /// [`Self::write_record`] with the record's family name and code given
+    /// (a scene file's task has no dataset family: `user`, 255).
+    pub fn write_labelled(
+        &mut self,
+        w: &mut EpisodeWriter,
+        rec: &PandaRecord,
+        seed: u64,
+        family: &str,
+        family_code: u32,
+    ) -> Result<StageTimes> {
         let mut times = StageTimes::default();
         let domain = Domain::Panda;
         let t0 = rec.index * domain.window_ns();
@@ -219,8 +233,8 @@ impl PandaEpisodes {
             seed,
             start_ns: t0,
             end_ns: t0 + domain.window_ns(),
-            family: serde_name(&rec.family),
-            family_code: u32::from(rec.family_code),
+            family: family.to_owned(),
+            family_code,
             formula: rec.formula.clone(),
             formula_json: rec.formula_json.clone(),
             formula_id: rec.formula_id.clone(),

@@ -22,7 +22,9 @@ pub use acceptance::{MIN_DEMO_DIFFERENCE, VERIFY_CLEARANCE, VERIFY_SWEEP};
 pub use generate::{
     Failure, PandaConfig, PandaOutcome, PandaRecord, generate_record, sample_record_task,
 };
-pub use scene::{PandaScene, SceneConfig, SceneError, Skeleton};
+pub use scene::{
+    PandaScene, SceneConfig, SceneError, Skeleton, arm_margin, clears_arm, object_gap,
+};
 pub use solver::{
     DT, Demonstration, GoalAccess, PandaSolver, Rejection, STEPS, SolveReport, SolverConfig,
 };

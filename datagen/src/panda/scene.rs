@@ -141,10 +141,16 @@ impl Skeleton {
     /// `panda_link0` .. `panda_link8` and `panda_hand` (base at
     /// [`vtla::robot::PANDA_BASE_XYZ`]), from the embedded URDF's FK.
     pub fn panda_q0() -> Result<Skeleton, vtla::robot::RobotError> {
-        use vtla::robot::{PANDA_Q0, Robot, panda_base};
+        Skeleton::panda_at(&vtla::robot::PANDA_Q0)
+    }
+
+    /// The Panda skeleton at joint angles `q` (the same points as
+    /// [`Skeleton::panda_q0`]).
+    pub fn panda_at(q: &[f64; 7]) -> Result<Skeleton, vtla::robot::RobotError> {
+        use vtla::robot::{Robot, panda_base};
         let robot = Robot::panda()?;
         let chain = robot.panda_arm_chain()?;
-        let frames = chain.fk(&PANDA_Q0)?;
+        let frames = chain.fk(q)?;
         let base = panda_base();
         let mut points = Vec::new();
         for name in (0..=8)
@@ -260,14 +266,31 @@ impl PandaScene {
 }
 
 /// The rejection rules: `obj` keeps `skeleton_clearance + sqrt(3) s` from the
-/// arm skeleton and a gap of `min_gap` from every object in `placed`.
+/// arm skeleton ([`clears_arm`]) and a gap of `min_gap` from every object in
+/// `placed` ([`object_gap`] >= `min_gap`).
 fn fits(cfg: &SceneConfig, skeleton: &Skeleton, placed: &[SceneObject], obj: &SceneObject) -> bool {
-    let sqrt3 = 3f64.sqrt();
-    let c = Vector3::from(obj.centre);
-    skeleton.distance(&c) >= cfg.skeleton_clearance + sqrt3 * obj.size
-        && placed.iter().all(|o| {
-            (Vector3::from(o.centre) - c).norm() - sqrt3 * (o.size + obj.size) >= cfg.min_gap
-        })
+    clears_arm(skeleton, obj, cfg.skeleton_clearance)
+        && placed.iter().all(|o| object_gap(o, obj) >= cfg.min_gap)
+}
+
+/// The generator's arm rule: `obj`'s centre is at least `clearance + sqrt(3) s`
+/// from the arm skeleton ([`SceneConfig::skeleton_clearance`]).
+pub fn clears_arm(skeleton: &Skeleton, obj: &SceneObject, clearance: f64) -> bool {
+    skeleton.distance(&Vector3::from(obj.centre)) >= clearance + 3f64.sqrt() * obj.size
+}
+
+/// The generator's gap between two objects: `||c1 - c2|| - sqrt(3)(s1 + s2)`
+/// (each object's bounding sphere of radius `sqrt(3) s`). Placement needs it
+/// to be at least [`SceneConfig::min_gap`]; scene files are held to the same rule.
+pub fn object_gap(a: &SceneObject, b: &SceneObject) -> f64 {
+    (Vector3::from(a.centre) - Vector3::from(b.centre)).norm() - 3f64.sqrt() * (a.size + b.size)
+}
+
+/// The margin between an object and the arm, for messages: the distance from
+/// its centre to the arm skeleton minus `sqrt(3) s` ([`clears_arm`] asks for
+/// at least [`SceneConfig::skeleton_clearance`]).
+pub fn arm_margin(skeleton: &Skeleton, obj: &SceneObject) -> f64 {
+    skeleton.distance(&Vector3::from(obj.centre)) - 3f64.sqrt() * obj.size
 }
 
 fn sample_target<R: Rng + ?Sized>(

@@ -152,6 +152,39 @@ impl EpisodeViews {
         }
     }
 
+    /// The views the episode writer stores for a record of `domain` whose
+    /// objects are `objects`, at `resolution` pixels, in `palette`: Panda the
+    /// views of [`PandaView::ALL`] (robot at `PANDA_Q0`), AntMaze the `map`
+    /// and `targets` rasters. What a scene file's scene looks like to a model
+    /// trained on the dataset; for a stored record's objects, its stored pixels.
+    pub fn render_objects(
+        &mut self,
+        domain: Domain,
+        objects: &[SceneObject],
+        palette: Palette,
+        resolution: u32,
+    ) -> Result<Vec<RgbImage>> {
+        match domain {
+            Domain::Panda => {
+                let renderer = match &mut self.panda {
+                    Some(r) => {
+                        r.set_image_size(resolution, resolution)?;
+                        r
+                    }
+                    slot @ None => slot.insert(episode_panda_renderer(resolution, resolution)?),
+                };
+                panda_record_views(renderer, objects, palette)
+            }
+            Domain::Antmaze => {
+                let raster = match &mut self.raster {
+                    Some(r) if r.frame().image_size() == (resolution, resolution) => r,
+                    slot => slot.insert(episode_maze_raster(resolution)?),
+                };
+                Ok(vec![raster.map(), raster.targets(objects, palette)])
+            }
+        }
+    }
+
     /// [`EpisodeViews::render`], each image encoded as PNG the way the
     /// episode writer encodes it (an empty `relabel` gives the stored bytes).
     pub fn render_png(

@@ -26,6 +26,7 @@ mod panda_solver;
 mod panda_tasks;
 mod render_images;
 mod render_projection;
+mod scene_file;
 mod robot_cli;
 #[path = "../../../tests/it/shared.rs"]
 mod shared;
