@@ -7,7 +7,8 @@
 //! checkpoints (safetensors + JSON config header) into a run directory;
 //! [`Generator`] loads a checkpoint and samples candidate trajectories;
 //! [`eval`] runs the Success@K protocol, interventions and the grounding
-//! audit on them (`vtla-eval`).
+//! audit on them (`vtla-eval`); [`plan`] plans in a user's own scene file
+//! (`vtla-plan`).
 //!
 //! Principal types: [`config::RunConfig`], [`model::FlowModel`],
 //! [`data::TensorCache`], [`Generator`], [`train::TrainOptions`].
@@ -22,6 +23,7 @@ mod error;
 pub mod eval;
 mod generator;
 pub mod model;
+pub mod plan;
 pub mod plot;
 pub mod tensor_io;
 pub mod train;

@@ -112,6 +112,19 @@ impl TaskScorer {
     /// than the paper's path score and reads as "would these actions work
     /// unchanged", not as a tracking result.
     pub fn strict(&self, task: &ScoredTask<'_>, rows: &[f32]) -> bool {
+        self.strict_verdict(task, rows).is_ok()
+    }
+
+    /// [`Self::strict`] with the reason of a failure, a stable key: Panda
+    /// `shape`, `joint_limits`, `control_limit`, `collision`, `sweep`
+    /// (the [`vtla::eval::MotionViolation`] kinds); AntMaze `no_start_state`,
+    /// `execution_error`, `fell`, `executed_path_fails_formula`. `Ok` holds
+    /// the Panda clearance (m; AntMaze: the executed path's robustness).
+    pub fn strict_verdict(
+        &self,
+        task: &ScoredTask<'_>,
+        rows: &[f32],
+    ) -> std::result::Result<f64, &'static str> {
         match (self.domain, &self.panda) {
             (Domain::Panda, Some(p)) => {
                 let q = Self::panda_states(task.ego, rows);
@@ -119,16 +132,25 @@ impl TaskScorer {
                     .chunks_exact(14)
                     .map(|r| std::array::from_fn(|j| r[7 + j] as f64))
                     .collect();
-                p.check_motion(&q, &u, &task.episode.record.objects).is_ok()
+                use vtla::eval::MotionViolation as V;
+                p.check_motion(&q, &u, &task.episode.record.objects)
+                    .map_err(|e| match e {
+                        V::Shape { .. } => "shape",
+                        V::Limits(_) => "joint_limits",
+                        V::Control { .. } => "control_limit",
+                        V::Collision(_) => "collision",
+                        V::Sweep(_) => "sweep",
+                        _ => "motion",
+                    })
             }
             (Domain::Antmaze, _) => {
                 let actions: Vec<[f64; 8]> = rows
                     .chunks_exact(10)
                     .map(|r| std::array::from_fn(|j| r[2 + j] as f64))
                     .collect();
-                self.antmaze_executed(task, &actions)
+                self.antmaze_execution(task, &actions)
             }
-            (Domain::Panda, None) => false,
+            (Domain::Panda, None) => Err("no_scorer"),
         }
     }
 
@@ -136,6 +158,16 @@ impl TaskScorer {
     /// episode's start state (its first demonstration's observation 0) stay
     /// upright and satisfy the formula.
     pub fn antmaze_executed(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> bool {
+        self.antmaze_execution(task, actions).is_ok()
+    }
+
+    /// [`Self::antmaze_executed`] with the reason of a failure and, on
+    /// success, the executed path's robustness.
+    fn antmaze_execution(
+        &self,
+        task: &ScoredTask<'_>,
+        actions: &[[f64; 8]],
+    ) -> std::result::Result<f64, &'static str> {
         let Some(start) = task
             .episode
             .demos
@@ -143,11 +175,18 @@ impl TaskScorer {
             .and_then(|d| d.observations().ok())
             .and_then(|o| o.first().copied())
         else {
-            return false;
+            return Err("no_start_state");
         };
-        match vtla_datagen::antmaze::execute_actions(&self.maze, &start, actions) {
-            Ok(run) => run.upright() && antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0,
-            Err(_) => false,
+        let run = vtla_datagen::antmaze::execute_actions(&self.maze, &start, actions)
+            .map_err(|_| "execution_error")?;
+        if !run.upright() {
+            return Err("fell");
+        }
+        let rho = antmaze_robustness(task.formula, task.aps, &run.xy);
+        if rho > 0.0 {
+            Ok(rho)
+        } else {
+            Err("executed_path_fails_formula")
         }
     }
 }

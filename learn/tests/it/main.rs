@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 mod cli_eval;
+mod cli_plan;
 mod evaluation;
 mod fixture;
 mod model;
