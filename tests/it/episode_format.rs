@@ -128,7 +128,7 @@ fn version_2_rows_read_and_version_3_writes_objects() {
     use vtla::episode::format::{DemoMsg, GraphMsg};
     // Version 2 stored rows as arrays of arrays, version 3 as objects; both read the same.
     let v2 = r#"{"features":[[4,10,40,-1,-1,-1,-1],[0,-1,-1,0,3,1,-1]],"edges":[[1,0]],"object_nodes":[[1,3]]}"#;
-    let v3 = r#"{"features":[{"type":4,"t_start":10,"t_end":40,"ap_type":-1,"object_id":-1,"shape":-1,"left":-1},{"type":0,"t_start":-1,"t_end":-1,"ap_type":0,"object_id":3,"shape":1,"left":-1}],"edges":[{"child":1,"parent":0}],"object_nodes":[{"node":1,"id":3}]}"#;
+    let v3 = r#"{"features":[{"type":4.0,"t_start":10.0,"t_end":40.0,"ap_type":-1.0,"object_id":-1.0,"shape":-1.0,"left":-1.0},{"type":0.0,"t_start":-1.0,"t_end":-1.0,"ap_type":0.0,"object_id":3.0,"shape":1.0,"left":-1.0}],"edges":[{"child":1,"parent":0}],"object_nodes":[{"node":1,"id":3}]}"#;
     let a: GraphMsg = serde_json::from_str(v2).unwrap();
     let b: GraphMsg = serde_json::from_str(v3).unwrap();
     assert_eq!(a, b);
