@@ -206,7 +206,14 @@ def main():
             steps += T
             if not same_inf or not step_diff <= a.tol:
                 problems.append(f"record {i}: per-step robustness differs (max {step_diff}, infinities equal {same_inf})")
-            if not np.array_equal(plotted[~finite], np.sign(rho[~finite]) * bound):
+            if rec["format_version"] >= 3:
+                # +inf at the largest finite value, -inf at the smallest (0 without one).
+                hi = rho[finite].max() if finite.any() else 0.0
+                lo = rho[finite].min() if finite.any() else 0.0
+                want = np.where(rho[~finite] > 0, hi, lo)
+                if not np.array_equal(plotted[~finite], want):
+                    problems.append(f"record {i}: infinite steps not plotted at the finite max {hi} / min {lo}")
+            elif not np.array_equal(plotted[~finite], np.sign(rho[~finite]) * bound):
                 problems.append(f"record {i}: infinite steps not plotted at +-{bound}")
     for line in problems:
         print(line)

@@ -51,11 +51,12 @@ fn assert_same_views(views: &mut EpisodeViews, ep: &Episode, scene: &Scene) -> u
             )
             .unwrap();
         for (view, img) in ep.record.views.iter().zip(&drawn) {
+            // The AntMaze map raster has the one palette `none`; a palette
+            // the dataset did not store is skipped.
             let name = if view.images.contains_key(palette.name()) {
                 palette.name()
-            } else if let Some(only) = view.images.keys().next() {
-                // The AntMaze map raster has the one palette `none`.
-                only.as_str()
+            } else if view.images.contains_key("none") {
+                "none"
             } else {
                 continue;
             };
