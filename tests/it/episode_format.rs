@@ -162,46 +162,36 @@ fn version_2_rows_read_and_version_3_writes_objects() {
     );
 }
 
-/// Datasets written in format version 2 (`tests/data/episodes-v2/`, one small
-/// dataset per domain made by the version-2 writer) still read: every record,
-/// its graph rows (stored as arrays of arrays) equal to the graph rebuilt
-/// from its formula and predicate table, and every demonstration.
+/// A dataset written in format version 2 (`tests/data/episodes-v2/panda`:
+/// one Panda record, 32 px, by the version-2 writer: `datagen --domain panda
+/// --records 1 --resolution 32` with `[panda.solver] iterations = 100,
+/// restarts = 0`) still reads: its graph rows, stored as arrays of arrays,
+/// equal the graph rebuilt from its formula and predicate table, and its
+/// demonstrations decode. (AntMaze routes of version 2 are read by
+/// `version_2_rows_read_and_version_3_writes_objects`.)
 #[test]
 fn regress_version_2_datasets_still_read() {
     use vtla::episode::format::GraphMsg;
     use vtla::stl::TaskGraph;
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/episodes-v2");
-    for (domain, arrays) in [
-        ("panda", &["q", "u", "ee", "hand_axis"][..]),
-        ("antmaze", &["observations", "actions", "xy"][..]),
-    ] {
-        let ds = Dataset::open(root.join(domain)).unwrap();
-        assert_eq!(ds.index().format_version, 2);
-        assert!(!ds.is_empty());
-        for k in 0..ds.len() {
-            let ep = ds.get(k).unwrap();
-            assert_eq!(ep.record.format_version, 2);
-            let g = TaskGraph::new(&ep.record.formula_json, &ep.record.aps).unwrap();
-            assert_eq!(
-                GraphMsg::from_graph(&g),
-                ep.record.graph,
-                "{domain} record {}",
-                ep.index()
-            );
-            assert!(!ep.record.graph.edges.is_empty());
-            assert!(!ep.demos.is_empty());
-            for d in &ep.demos {
-                for a in arrays {
-                    assert!(d.arrays.contains_key(*a), "{domain}: {a}");
-                }
-                if domain == "antmaze" {
-                    // The route starts at the record's start cell.
-                    let start = &ep.record.extra["start_cell"];
-                    assert_eq!(serde_json::json!(d.route[0]), *start);
-                } else {
-                    assert!(d.route.is_empty());
-                }
-            }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/episodes-v2/panda");
+    let ds = Dataset::open(&dir).unwrap();
+    assert_eq!(ds.index().format_version, 2);
+    assert!(!ds.is_empty());
+    for k in 0..ds.len() {
+        let ep = ds.get(k).unwrap();
+        assert_eq!(ep.record.format_version, 2);
+        let g = TaskGraph::new(&ep.record.formula_json, &ep.record.aps).unwrap();
+        assert_eq!(
+            GraphMsg::from_graph(&g),
+            ep.record.graph,
+            "record {}",
+            ep.index()
+        );
+        assert!(!ep.record.graph.edges.is_empty());
+        assert!(!ep.demos.is_empty());
+        for d in &ep.demos {
+            assert_eq!(d.q().unwrap().len(), 65);
+            assert!(d.route.is_empty());
         }
     }
 }

@@ -157,6 +157,30 @@ fn python_reader_checks_an_antmaze_dataset() {
     check(&["--domain", "antmaze", "--records", "2"]);
 }
 
+/// A format-2 dataset (`tests/data/episodes-v2/panda`, written by the
+/// version-2 writer) still checks and re-scores: the graph rows stored as
+/// arrays of arrays, the old robustness stand-in.
+#[test]
+fn python_reader_checks_version_2_datasets() {
+    let Some(py) = python() else { return };
+    for domain in ["panda"] {
+        let dir = root().join("tests/data/episodes-v2").join(domain);
+        let dir = dir.to_str().unwrap();
+        for (script, args) in [
+            ("read_episodes.py", vec!["--check", dir]),
+            ("rescore_episodes.py", vec![dir, "--tol", "1e-9"]),
+        ] {
+            let run = tool(&py, script, &args);
+            let stdout = String::from_utf8_lossy(&run.stdout);
+            assert!(
+                run.status.success() && stdout.starts_with("ok: "),
+                "{script} {domain}:\n{stdout}\n{}",
+                String::from_utf8_lossy(&run.stderr)
+            );
+        }
+    }
+}
+
 /// A byte changed anywhere in an episode file (or the file cut short) is
 /// either reported by `--check` as `FILE: byte N: what` (exit 1, no
 /// traceback) or leaves every decoded value unchanged.
