@@ -211,3 +211,53 @@ fn every_bad_scene_file_is_refused_with_a_clear_message() {
         }
     }
 }
+
+#[test]
+fn scene_episodes_are_written_by_the_dataset_writers() {
+    use vtla_datagen::scene_file::{SceneDemos, USER_FAMILY, write_scene_episode};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut views = EpisodeViews::new();
+    for domain in [Domain::Panda, Domain::Antmaze] {
+        let path = root()
+            .join("assets/scenes")
+            .join(format!("{}.toml", domain.name()));
+        let scene = SceneFile::load(&path)
+            .unwrap()
+            .check(&path, None, &Limits::of(domain))
+            .unwrap();
+        let out = tmp.path().join(format!("{}.mcap", domain.name()));
+        let demos = SceneDemos::start_state(&scene);
+        write_scene_episode(&out, &scene, &[Palette::Unique], 32, 7, demos).unwrap();
+        let ep = vtla::episode::EpisodeReader::open(&out)
+            .unwrap()
+            .episode(0)
+            .unwrap();
+        assert_eq!(
+            (ep.record.family.as_str(), ep.record.family_code),
+            (USER_FAMILY, 255)
+        );
+        assert_eq!(ep.record.objects, scene.objects);
+        assert_eq!(GraphMsg::from_graph(&scene.graph), ep.record.graph);
+        assert_eq!(ep.demos.len(), 1);
+        // Every stored view equals the scene's drawing (the map counts once per palette).
+        assert!(assert_same_views(&mut views, &ep, &scene) >= ep.record.views.len());
+        // The start state the model reads: q0, or the standing ant at the start.
+        match domain {
+            Domain::Panda => assert_eq!(ep.demos[0].q().unwrap()[0], scene.q0),
+            Domain::Antmaze => {
+                let o = ep.demos[0].observations().unwrap()[0];
+                assert_eq!([o[0], o[1]], scene.start_xy.unwrap());
+            }
+        }
+        // Never replaces a file.
+        let again = write_scene_episode(
+            &out,
+            &scene,
+            &[Palette::Unique],
+            32,
+            7,
+            SceneDemos::start_state(&scene),
+        );
+        assert!(again.is_err());
+    }
+}
