@@ -24,6 +24,7 @@ mod panda_solver;
 mod panda_tasks;
 mod render_images;
 mod robot_cli;
+mod scene_file;
 #[path = "../../../tests/it/shared.rs"]
 mod shared;
 mod task_list;
