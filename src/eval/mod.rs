@@ -12,7 +12,9 @@
 //!   simulated ant lives with the ant, in `vtla_datagen::antmaze::execute`.
 //! - [`SignalsFile`]: the JSON file of predicate signals read by
 //!   `vtla-eval robustness` (`{"traces": [{"<predicate>": [h(0), ...]}, ...]}`),
-//!   and [`robustness_json`] that writes results with infinities as strings.
+//!   and [`robustness_json`] that writes results with infinities as strings;
+//!   [`RobustnessArgs`]: the `robustness` command of the `vtla` and
+//!   `vtla-eval` binaries, flags and all ([`RobustnessArgs::run`]).
 //!
 //! Success@K, bootstrap intervals and interventions arrive with the evaluation tool.
 
@@ -25,4 +27,4 @@ pub use panda::{
     MotionViolation, PANDA_DT, PANDA_MAX_CONTROL, PANDA_STEPS, PandaScore, PandaScorer,
     VERIFY_CLEARANCE, VERIFY_SWEEP, panda_obstacles,
 };
-pub use signals::{SignalsError, SignalsFile, robustness_json};
+pub use signals::{RobustnessArgs, RobustnessError, SignalsError, SignalsFile, robustness_json};

@@ -1,9 +1,14 @@
-//! [`SignalsFile`]: predicate signals of many traces, as JSON.
+//! [`SignalsFile`]: predicate signals of many traces, as JSON; and
+//! [`RobustnessArgs::run`], the `robustness` command of the `vtla` and
+//! `vtla-eval` binaries (formula text + signals file -> JSON line).
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use serde_json::Value;
+
+use crate::stl::{Formula, Monitor, ParseError, SmoothMonitor, SmoothWorkspace, StlError};
 
 /// Errors reading a signals file.
 #[derive(Debug, thiserror::Error)]
@@ -172,6 +177,162 @@ pub fn robustness_json(per_trace: &[Vec<f64>], all_times: bool) -> String {
         })
         .collect();
     serde_json::json!({ "robustness": rows }).to_string()
+}
+
+/// Robustness of each trace of a signals file under one formula.
+///
+/// Prints `{"robustness": [rho_0, ...]}`: the exact robustness at t = 0 of
+/// each trace (with --all-times, one array per trace). A trace satisfies
+/// the formula when its value is > 0. Infinities are written "inf"/"-inf".
+///
+/// Example (the same in `vtla` and `vtla-eval`):
+///   vtla robustness --formula '(F[0,50] inA & G[0,63] !inO)' --signals sig.json
+#[derive(Clone, Debug, clap::Args)]
+#[command(verbatim_doc_comment)]
+pub struct RobustnessArgs {
+    /// The formula, e.g. `(!inB U[5,40] (inA | inC))`: F[a,b], G[a,b], U[a,b]
+    /// (integer steps), `!`, `&`, `|`, parentheses, true, false, predicate names.
+    #[arg(long)]
+    pub formula: String,
+    /// JSON file `{"traces": [{"<predicate>": [h(0), h(1), ...], ...}, ...]}`
+    /// with one value per step (numbers, or "inf"/"-inf"); all signals of all
+    /// traces the same length.
+    #[arg(long, value_name = "FILE.json")]
+    pub signals: PathBuf,
+    /// Print the robustness at every step instead of only t = 0.
+    #[arg(long)]
+    pub all_times: bool,
+    /// Print the smooth (log-sum-exp) robustness with this temperature
+    /// instead of the exact one (the reference uses 500 for Panda, 5000 for
+    /// AntMaze).
+    #[arg(long, value_name = "TAU")]
+    pub smooth: Option<f64>,
+}
+
+/// Why the `robustness` command failed ([`RobustnessArgs::run`]); the
+/// messages name the flag or the file, the sources say what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RobustnessError {
+    /// `--formula` does not parse.
+    #[error("invalid --formula")]
+    Formula(#[source] ParseError),
+    /// The signals file cannot be read.
+    #[error("cannot read signals file {}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The signals file is not of the documented shape.
+    #[error("invalid signals file {}", .path.display())]
+    Signals {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        #[source]
+        source: SignalsError,
+    },
+    /// A trace lacks a predicate the formula reads.
+    #[error("signals file {} does not fit the formula", .path.display())]
+    Fit {
+        /// The file.
+        path: PathBuf,
+        /// The missing predicate.
+        #[source]
+        source: SignalsError,
+    },
+    /// A trace the monitor rejects (e.g. a NaN).
+    #[error("signals file {}", .path.display())]
+    Trace {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        #[source]
+        source: StlError,
+    },
+    /// `--smooth` is not a positive finite temperature.
+    #[error("--smooth needs a positive temperature, got {0}")]
+    Temperature(f64),
+}
+
+impl RobustnessArgs {
+    /// Runs the command: parses the formula, reads and checks the signals
+    /// file, and returns the JSON line to print ([`robustness_json`]).
+    pub fn run(&self) -> Result<String, RobustnessError> {
+        let formula: Formula = self.formula.parse().map_err(RobustnessError::Formula)?;
+        let path = &self.signals;
+        let text = std::fs::read_to_string(path).map_err(|source| RobustnessError::Read {
+            path: path.clone(),
+            source,
+        })?;
+        let file = SignalsFile::from_json(&text).map_err(|source| RobustnessError::Signals {
+            path: path.clone(),
+            source,
+        })?;
+        file.check_predicates(&formula.predicates())
+            .map_err(|source| RobustnessError::Fit {
+                path: path.clone(),
+                source,
+            })?;
+        let results = signals_robustness(&formula, &file, self.all_times, self.smooth, path)?;
+        Ok(robustness_json(&results, self.all_times))
+    }
+}
+
+/// Exact (or smooth, `smooth = Some(tau)`) robustness of every trace of
+/// `file`: one value (t = 0) or one per step (`all_times`) per trace.
+fn signals_robustness(
+    formula: &Formula,
+    file: &SignalsFile,
+    all_times: bool,
+    smooth: Option<f64>,
+    path: &Path,
+) -> Result<Vec<Vec<f64>>, RobustnessError> {
+    let bad_trace = |source| RobustnessError::Trace {
+        path: path.to_owned(),
+        source,
+    };
+    match smooth {
+        None => {
+            let monitor = Monitor::<f64>::new(formula);
+            let traces = file
+                .traces
+                .iter()
+                .map(|t| monitor.trace_from_columns(t))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(bad_trace)?;
+            Ok(if all_times {
+                monitor.robustness_trace_batch(&traces)
+            } else {
+                monitor
+                    .robustness_batch(&traces)
+                    .into_iter()
+                    .map(|r| vec![r])
+                    .collect()
+            })
+        }
+        Some(tau) => {
+            if !(tau > 0.0 && tau.is_finite()) {
+                return Err(RobustnessError::Temperature(tau));
+            }
+            let monitor = SmoothMonitor::<f64>::new(formula, tau);
+            let mut ws = SmoothWorkspace::default();
+            file.traces
+                .iter()
+                .map(|t| {
+                    let trace = monitor.trace_from_columns(t).map_err(bad_trace)?;
+                    Ok(if all_times {
+                        monitor.robustness_trace(&trace)
+                    } else {
+                        vec![monitor.robustness(&mut ws, &trace)]
+                    })
+                })
+                .collect()
+        }
+    }
 }
 
 #[cfg(test)]

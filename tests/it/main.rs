@@ -7,6 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod cli_vtla;
 mod episode_format;
 mod robot_collision;
 mod robot_fk;

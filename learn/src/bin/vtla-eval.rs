@@ -10,8 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args as ClapArgs, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vtla::episode::Dataset;
-use vtla::eval::{SignalsFile, robustness_json};
-use vtla::stl::{Formula, Monitor, SmoothMonitor, SmoothWorkspace};
+use vtla::eval::RobustnessArgs;
 use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
 use vtla_learn::{DeviceChoice, Generator};
 
@@ -121,34 +120,7 @@ enum Command {
         #[arg(required = true)]
         evals: Vec<PathBuf>,
     },
-    /// Robustness of each trace of a signals file under one formula.
-    ///
-    /// Prints `{"robustness": [rho_0, ...]}`: the exact robustness at t = 0 of
-    /// each trace (with --all-times, one array per trace). A trace satisfies
-    /// the formula when its value is > 0. Infinities are written "inf"/"-inf".
-    ///
-    /// Example:
-    ///   vtla-eval robustness --formula '(F[0,50] inA & G[0,63] !inO)' --signals sig.json
-    #[command(verbatim_doc_comment)]
-    Robustness {
-        /// The formula, e.g. `(!inB U[5,40] (inA | inC))`: F[a,b], G[a,b], U[a,b]
-        /// (integer steps), `!`, `&`, `|`, parentheses, true, false, predicate names.
-        #[arg(long)]
-        formula: String,
-        /// JSON file `{"traces": [{"<predicate>": [h(0), h(1), ...], ...}, ...]}`
-        /// with one value per step (numbers, or "inf"/"-inf"); all signals of all
-        /// traces the same length.
-        #[arg(long, value_name = "FILE.json")]
-        signals: PathBuf,
-        /// Print the robustness at every step instead of only t = 0.
-        #[arg(long)]
-        all_times: bool,
-        /// Print the smooth (log-sum-exp) robustness with this temperature
-        /// instead of the exact one (the reference uses 500 for Panda, 5000 for
-        /// AntMaze).
-        #[arg(long, value_name = "TAU")]
-        smooth: Option<f64>,
-    },
+    Robustness(RobustnessArgs),
 }
 
 #[derive(Debug, ClapArgs)]
@@ -217,66 +189,6 @@ struct GroundingArgs {
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
-}
-
-fn robustness(
-    formula: &str,
-    signals: &PathBuf,
-    all_times: bool,
-    smooth: Option<f64>,
-) -> Result<()> {
-    let formula: Formula = formula.parse().context("invalid --formula")?;
-    let text = std::fs::read_to_string(signals)
-        .with_context(|| format!("cannot read signals file {}", signals.display()))?;
-    let file = SignalsFile::from_json(&text)
-        .with_context(|| format!("invalid signals file {}", signals.display()))?;
-    let names = formula.predicates();
-    file.check_predicates(&names).with_context(|| {
-        format!(
-            "signals file {} does not fit the formula",
-            signals.display()
-        )
-    })?;
-    let results: Vec<Vec<f64>> = match smooth {
-        None => {
-            let monitor = Monitor::<f64>::new(&formula);
-            let traces = file
-                .traces
-                .iter()
-                .map(|t| monitor.trace_from_columns(t))
-                .collect::<Result<Vec<_>, _>>()?;
-            if all_times {
-                monitor.robustness_trace_batch(&traces)
-            } else {
-                monitor
-                    .robustness_batch(&traces)
-                    .into_iter()
-                    .map(|r| vec![r])
-                    .collect()
-            }
-        }
-        Some(tau) => {
-            anyhow::ensure!(
-                tau > 0.0 && tau.is_finite(),
-                "--smooth needs a positive temperature, got {tau}"
-            );
-            let monitor = SmoothMonitor::<f64>::new(&formula, tau);
-            let mut ws = SmoothWorkspace::default();
-            file.traces
-                .iter()
-                .map(|t| {
-                    let trace = monitor.trace_from_columns(t)?;
-                    Ok(if all_times {
-                        monitor.robustness_trace(&trace)
-                    } else {
-                        vec![monitor.robustness(&mut ws, &trace)]
-                    })
-                })
-                .collect::<Result<_, vtla::stl::StlError>>()?
-        }
-    };
-    println!("{}", robustness_json(&results, all_times));
-    Ok(())
 }
 
 fn bar(total: u64, done: u64, msg: &str) -> ProgressBar {
@@ -638,12 +550,10 @@ fn run(args: Args) -> Result<()> {
         Command::Compare { a, b, out } => compare(&a, &b, out.as_deref()),
         Command::Grounding(a) => grounding(&a),
         Command::Report { out, title, evals } => report(&out, &title, &evals),
-        Command::Robustness {
-            formula,
-            signals,
-            all_times,
-            smooth,
-        } => robustness(&formula, &signals, all_times, smooth),
+        Command::Robustness(a) => {
+            println!("{}", a.run()?);
+            Ok(())
+        }
     }
 }
 

@@ -1,0 +1,173 @@
+"""vtla.episodes against tools/read_episodes.py (the spec-only reader: PyPI
+mcap + mcap-protobuf-support + Pillow) on datasets made by `datagen`."""
+import io
+import math
+import pickle
+import shutil
+
+import numpy as np
+import pytest
+
+import vtla.episodes as episodes
+from vtla.episodes import Dataset, EpisodeError
+
+import read_episodes  # tools/, on sys.path through conftest
+
+
+def reference(ds_dir):
+    return list(read_episodes.read_dataset(ds_dir))
+
+
+def pil_rgb(msg):
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(bytes(msg.data))).convert("RGB"))
+
+
+def same_number(a, b):
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def compare(ds_dir):
+    ds = Dataset(ds_dir)
+    ref = reference(ds_dir)
+    assert len(ds) == len(ref) > 0
+    demos = 0
+    for rec, ep in zip(ds, ref):
+        m = ep["record"]
+        # The record message, whole and field by field.
+        assert rec.message == m
+        for key in ["index", "domain", "seed", "family", "family_code", "split", "formula",
+                    "formula_json", "formula_id", "objects", "aps", "tokens"]:
+            assert getattr(rec, key) == m[key], key
+        entry = next(e for e in ds.index["entries"] if e["record"] == rec.index)
+        assert rec.file.endswith(entry["file"])
+        np.testing.assert_array_equal(rec.graph.features, np.asarray(m["graph"]["features"], dtype=np.float32))
+        assert rec.graph.edges.tolist() == m["graph"]["edges"]
+        assert rec.graph.object_nodes.tolist() == [list(x) for x in m["graph"]["object_nodes"]]
+        assert rec.view_names == [v["name"] for v in m["views"]]
+        # Demonstrations: every array bit for bit, scalars, stored robustness.
+        assert len(rec.demos) == len(ep["demos"]) == m["demos"]
+        for d, e in zip(rec.demos, ep["demos"]):
+            assert d.demo == e["demo"] and d.robustness == e["robustness"] and d.scalars == e["scalars"]
+            names = sorted(k for k in e if isinstance(e[k], np.ndarray))
+            assert sorted(d.arrays) == names
+            for k in names:
+                assert d.arrays[k].dtype == np.float64 and d.arrays[k].shape == e[k].shape
+                assert np.array_equal(d.arrays[k], e[k]), k
+                assert getattr(d, k) is d.arrays[k]
+            demos += 1
+        # Per-step robustness of demonstration 0 (infinities included).
+        assert len(rec.robustness) == len(ep["robustness"])
+        assert all(same_number(a, b) for a, b in zip(rec.robustness.tolist(), ep["robustness"]))
+        # Views: the same topics, pixels equal to Pillow's decoding.
+        assert sorted(rec.images) == sorted(ep["images"])
+        for topic, msg in ep["images"].items():
+            px = rec.images[topic]
+            assert px.dtype == np.uint8 and px.ndim == 3 and px.shape[2] == 3
+            assert np.array_equal(px, pil_rgb(msg)), topic
+        for v in m["views"]:
+            for palette, topic in v["images"].items():
+                assert rec.view(v["name"], palette) is rec.images[topic]
+                assert rec.images[topic].shape[:2] == (v["height"], v["width"])
+        # Calibrations (Panda): the foxglove.CameraCalibration fields.
+        assert len(rec.calibrations) == len(ep["calibrations"])
+        for topic, msg in ep["calibrations"].items():
+            view = next(v["name"] for v in m["views"] if topic.startswith(f"/camera/{v['name']}/"))
+            c = rec.calibrations[view]
+            assert (c["width"], c["height"], c["frame_id"]) == (msg.width, msg.height, msg.frame_id)
+            for key in ["K", "P", "R", "D"]:
+                assert list(c[key]) == list(getattr(msg, key)), key
+    return ds, demos
+
+
+def test_panda_dataset_agrees_with_read_episodes(panda_dir):
+    ds, demos = compare(panda_dir)
+    assert ds.domain == "panda" and demos >= 1
+    rec = ds[0]
+    assert rec.view("custom").shape == (48, 48, 3)
+    assert rec.view("custom", "legacy").shape == (48, 48, 3)
+    with pytest.raises(KeyError, match="palette"):
+        rec.view("custom", "nope")
+    with pytest.raises(KeyError, match="no view"):
+        rec.view("nope")
+
+
+def test_antmaze_dataset_agrees_with_read_episodes(antmaze_dir):
+    ds, demos = compare(antmaze_dir)
+    assert ds.domain == "antmaze" and demos >= 1
+    d = next(d for r in ds for d in r.demos)
+    assert d.xy.shape == (512, 2) and d.actions.shape == (512, 8) and d.observations.shape == (513, 29)
+    assert all(len(c) == 2 for c in d.route)
+    with pytest.raises(AttributeError, match="no array 'q'"):
+        d.q
+
+
+def test_indexing_and_lookup_by_record(panda_dir):
+    ds = Dataset(panda_dir)
+    n = len(ds)
+    assert [r.index for r in ds] == [e["record"] for e in ds.index["entries"]]
+    assert ds[-1].index == ds[n - 1].index
+    assert ds.record(ds[1].index).message == ds[1].message
+    with pytest.raises(IndexError):
+        ds[n]
+    with pytest.raises(IndexError):
+        ds[-n - 1]
+    with pytest.raises(IndexError):
+        ds.record(10_000)
+    with pytest.raises(TypeError):
+        ds["0"]
+    assert "panda" in repr(ds)
+
+
+def test_a_corrupted_file_raises_with_file_and_offset(panda_dir, tmp_path):
+    bad = tmp_path / "ds"
+    shutil.copytree(panda_dir, bad)
+    mcap = bad / "episodes-00000.mcap"
+    data = bytearray(mcap.read_bytes())
+    # A byte in the middle of the data section (inside a chunk of record 0 or 1).
+    at = len(data) // 3
+    data[at] ^= 0xFF
+    mcap.write_bytes(bytes(data))
+    ds = Dataset(bad)
+    with pytest.raises(EpisodeError) as e:
+        for k in range(len(ds)):
+            ds[k]
+    assert e.value.path == str(mcap)
+    assert isinstance(e.value.offset, int) and 0 <= e.value.offset <= len(data)
+    assert str(mcap) in str(e.value) and f"byte offset {e.value.offset}" in str(e.value)
+    # The spec-only reader rejects the same file.
+    with pytest.raises(read_episodes.EpisodeError):
+        reference(bad)
+
+
+def test_a_truncated_file_and_a_missing_index_raise(panda_dir, tmp_path):
+    bad = tmp_path / "ds"
+    shutil.copytree(panda_dir, bad)
+    mcap = bad / "episodes-00000.mcap"
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) - 40])
+    with pytest.raises(EpisodeError) as e:
+        Dataset(bad)[0]
+    assert e.value.path == str(mcap) and str(mcap) in str(e.value)
+    with pytest.raises(EpisodeError, match="index.json"):
+        Dataset(tmp_path / "nowhere")
+
+
+def record_index(rec):
+    return rec.index
+
+
+def test_torch_dataset_or_its_import_guard(panda_dir):
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match="torch"):
+            episodes.TorchDataset
+        assert "TorchDataset" not in episodes.__all__
+        return
+    td = episodes.TorchDataset(panda_dir, transform=record_index)
+    ds = Dataset(panda_dir)
+    assert len(td) == len(ds) and [td[k] for k in range(len(td))] == [r.index for r in ds]
+    clone = pickle.loads(pickle.dumps(td))
+    assert clone._ds is None and clone[0] == td[0]
