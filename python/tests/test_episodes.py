@@ -125,17 +125,20 @@ def test_a_corrupted_file_raises_with_file_and_offset(panda_dir, tmp_path):
     shutil.copytree(panda_dir, bad)
     mcap = bad / "episodes-00000.mcap"
     data = bytearray(mcap.read_bytes())
-    # A byte in the middle of the data section (inside a chunk of record 0 or 1).
-    at = len(data) // 3
-    data[at] ^= 0xFF
+    # The chunks of the file, located by the spec-only reader; damage the
+    # compressed records of the one holding the first demonstration (60 bytes
+    # in: past the chunk's opcode, length, times, sizes, CRC and compression).
+    _schemas, channels, messages = read_episodes._walk(mcap, bytes(data))
+    demo = next(c.id for c in channels.values() if c.topic == "/vtla/demo")
+    chunk = min(at for at, m in messages if m.channel_id == demo)
+    data[chunk + 60] ^= 0xFF
     mcap.write_bytes(bytes(data))
     ds = Dataset(bad)
     with pytest.raises(EpisodeError) as e:
         for k in range(len(ds)):
             ds[k]
-    assert e.value.path == str(mcap)
-    assert isinstance(e.value.offset, int) and 0 <= e.value.offset <= len(data)
-    assert str(mcap) in str(e.value) and f"byte offset {e.value.offset}" in str(e.value)
+    assert e.value.path == str(mcap) and e.value.offset == chunk
+    assert str(mcap) in str(e.value) and f"byte offset {chunk}" in str(e.value)
     # The spec-only reader rejects the same file.
     with pytest.raises(read_episodes.EpisodeError):
         reference(bad)
