@@ -84,7 +84,12 @@ fn load(ds: &Dataset, k: usize) -> Result<Loaded, CoreError> {
                     record: episode.index(),
                     reason: e.to_string(),
                 })?;
-            Ok((im.topic.clone(), im.view.clone(), im.palette.clone(), pixels))
+            Ok((
+                im.topic.clone(),
+                im.view.clone(),
+                im.palette.clone(),
+                pixels,
+            ))
         })
         .collect::<Result<_, CoreError>>()?;
     Ok(Loaded { episode, images })
@@ -173,7 +178,9 @@ impl PyDataset {
             )));
         }
         let ds = &self.inner;
-        let loaded = py.detach(|| load(ds, k)).map_err(|e| episode_error(py, &e))?;
+        let loaded = py
+            .detach(|| load(ds, k))
+            .map_err(|e| episode_error(py, &e))?;
         self.parts(py, loaded)
     }
 

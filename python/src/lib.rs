@@ -2,17 +2,17 @@
 //! (pyo3 + numpy, built by maturin; `python/pyproject.toml`).
 //!
 //! The public Python modules re-export what is defined here:
-//! - `vtla.stl` ([`stl`]): `parse` -> `Formula`; exact robustness
+//! - `vtla.stl` (`src/stl.rs`): `parse` -> `Formula`; exact robustness
 //!   (`Formula.robustness`) and smooth robustness with gradients
 //!   (`Formula.smooth_robustness`) of signals given as numpy arrays of shape
 //!   `(T,)` or `(N, T)`, batched over `N` on rayon with the GIL released;
-//! - `vtla.episodes` ([`episodes`]): the episode reader `vtla::episode::Dataset`,
+//! - `vtla.episodes` (`src/episodes.rs`): the episode reader `vtla::episode::Dataset`,
 //!   records as Python objects with numpy arrays (the Python side,
 //!   `python/vtla/episodes.py`, builds the record classes);
-//! - `vtla.score` ([`score`]): the core scorers of `vtla::eval` (Panda
+//! - `vtla.score` (`src/score.rs`): the core scorers of `vtla::eval` (Panda
 //!   robustness and motion verdict, AntMaze robustness) on a record's task.
 //!
-//! [`signals`] turns a mapping of predicate names to arrays into traces.
+//! `src/signals.rs` turns a mapping of predicate names to arrays into traces.
 //! Links the core crate only: no libtorch, no wgpu.
 
 use pyo3::prelude::*;

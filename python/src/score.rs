@@ -110,10 +110,9 @@ fn trajectories<const N: usize>(
     let shape = a.shape();
     match shape.len() {
         2 if shape[1] == N && shape[0] > 0 => Ok((false, vec![rows::<N>(a.view())])),
-        3 if shape[2] == N && shape[1] > 0 => Ok((
-            true,
-            a.axis_iter(Axis(0)).map(|m| rows::<N>(m)).collect(),
-        )),
+        3 if shape[2] == N && shape[1] > 0 => {
+            Ok((true, a.axis_iter(Axis(0)).map(|m| rows::<N>(m)).collect()))
+        }
         _ => Err(PyValueError::new_err(format!(
             "{what} has shape {shape:?}; want (T, {N}) or (K, T, {N})"
         ))),
@@ -309,7 +308,9 @@ fn antmaze_signals_of<'py>(
     let rec = task_of(record, Domain::Antmaze)?;
     let (batch, paths) = trajectories::<2>(&array_f64(xy, "xy")?, "xy")?;
     if batch {
-        return Err(PyValueError::new_err("antmaze_signals takes one path (T, 2)"));
+        return Err(PyValueError::new_err(
+            "antmaze_signals takes one path (T, 2)",
+        ));
     }
     let d = PyDict::new(py);
     for (k, v) in antmaze_signals(&rec.aps, &paths[0]) {

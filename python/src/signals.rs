@@ -38,9 +38,7 @@ impl Signals {
                 .extract()
                 .map_err(|_| PyTypeError::new_err("signal names must be str"))?;
             let arr: PyArrayLikeDyn<'_, f64, AllowTypeChange> = value.extract().map_err(|e| {
-                PyTypeError::new_err(format!(
-                    "signal `{name}` is not an array of numbers: {e}"
-                ))
+                PyTypeError::new_err(format!("signal `{name}` is not an array of numbers: {e}"))
             })?;
             let dims = arr.shape().to_vec();
             if dims.is_empty() || dims.len() > 2 || dims[dims.len() - 1] == 0 {
@@ -136,7 +134,11 @@ impl Signals {
 
     /// One row of `T` values per trace: `(T,)` for 1-D signals, `(N, T)`
     /// otherwise.
-    pub fn per_step<'py>(&self, py: Python<'py>, rows: Vec<Vec<f64>>) -> PyResult<Bound<'py, PyAny>> {
+    pub fn per_step<'py>(
+        &self,
+        py: Python<'py>,
+        rows: Vec<Vec<f64>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let flat: Vec<f64> = rows.into_iter().flatten().collect();
         self.shaped(py, flat)
     }

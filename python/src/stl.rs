@@ -193,7 +193,11 @@ impl PyFormula {
         let values: Vec<f64> = out.iter().map(|(r, _)| *r).collect();
         let grads = sig.dict_like(py, |key| {
             let p = names.iter().position(|n| n == key)?;
-            Some(out.iter().flat_map(|(_, g)| g.column(p).iter().copied()).collect())
+            Some(
+                out.iter()
+                    .flat_map(|(_, g)| g.column(p).iter().copied())
+                    .collect(),
+            )
         })?;
         Ok((sig.per_row(py, values)?, grads))
     }

@@ -48,7 +48,11 @@ fn vtla_robustness_prints_hand_derived_values() {
             "{formula}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), *expected, "{formula}");
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout).trim(),
+            *expected,
+            "{formula}"
+        );
     }
 }
 
@@ -57,7 +61,13 @@ fn vtla_robustness_prints_hand_derived_values() {
 #[test]
 fn vtla_robustness_smooth_is_log_sum_exp() {
     let out = vtla(&[
-        "robustness", "--formula", "G[0,4] !inB", "--signals", DEMO, "--smooth", "10",
+        "robustness",
+        "--formula",
+        "G[0,4] !inB",
+        "--signals",
+        DEMO,
+        "--smooth",
+        "10",
     ]);
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
