@@ -106,8 +106,8 @@ pub fn missing_pairs(spec: &EvalSpec, results: &[TaskResult]) -> Vec<(super::Tas
         .flat_map(|(k, have)| {
             spec.seeds
                 .iter()
-                .filter(|s| !have.contains(s))
-                .map(|&s| ((*k).clone(), s))
+                .filter(move |s| !have.contains(*s))
+                .map(move |&s| ((*k).clone(), s))
         })
         .collect()
 }
