@@ -56,14 +56,23 @@ impl CudaState {
     }
 }
 
-/// What libtorch reports about CUDA in this process.
+/// What libtorch reports about CUDA in this process: the GPUs it sees, and
+/// otherwise whether its CUDA backend is loaded at all (`libtorch_cuda.so`
+/// mapped into the process, read from `/proc/self/maps`; libtorch's own
+/// `hasCUDA` reads false without a GPU, so it cannot tell the two apart).
 pub fn cuda_state() -> CudaState {
-    if !tch::utils::has_cuda() {
-        return CudaState::NotLinked;
-    }
     match tch::Cuda::device_count() {
         n if n > 0 => CudaState::Gpus(n),
-        _ => CudaState::NoGpu,
+        _ => {
+            let loaded = std::fs::read_to_string("/proc/self/maps")
+                .map(|m| m.contains("libtorch_cuda"))
+                .unwrap_or(true);
+            if loaded {
+                CudaState::NoGpu
+            } else {
+                CudaState::NotLinked
+            }
+        }
     }
 }
 

@@ -87,12 +87,7 @@ pub fn loss_curves(runs: &[(String, Curves)], title: &str, out: &Path) -> Result
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(
-            0f64..max_step,
-            (lo * 0.8..hi * 1.2)
-                .log_scale()
-                .with_key_points(log_ticks(lo * 0.8, hi * 1.2)),
-        )
+        .build_cartesian_2d(0f64..max_step, (lo * 0.8..hi * 1.2).log_scale())
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
@@ -127,33 +122,20 @@ pub fn loss_curves(runs: &[(String, Curves)], title: &str, out: &Path) -> Result
     Ok(())
 }
 
-/// Tick positions of a log axis over `[lo, hi]`: `1, 2, 5` times powers of
-/// ten (each labelled once by [`tick_label`]; plotters' own log ticks can
-/// print one label twice).
-pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
-        return Vec::new();
-    }
-    let mut out = Vec::new();
-    for e in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
-        for m in [1.0, 2.0, 5.0] {
-            // Parsed back from text, so 2e-3 is the double nearest 0.002.
-            let v: f64 = format!("{m}e{e}").parse().unwrap_or(f64::NAN);
-            if v >= lo && v <= hi {
-                out.push(v);
-            }
-        }
-    }
-    out
-}
-
-/// The label of a [`log_ticks`] value: as many decimals as it needs.
+/// A tick label with three significant digits and no trailing zeros, so
+/// that distinct ticks of the log loss axis print distinct labels
+/// (plotters' default prints one decimal: 9.96 and 10.04 both as "10.0").
 pub fn tick_label(v: f64) -> String {
-    if v >= 1.0 {
-        return format!("{v:.0}");
+    if !(v.is_finite() && v > 0.0) {
+        return format!("{v}");
     }
-    let s = format!("{v:.9}");
-    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    let decimals = (2 - v.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        s
+    }
 }
 
 /// Tick positions of the Success@K axis (log2 of K): every integer from 0
@@ -194,13 +176,12 @@ pub fn success_curves(runs: &[Curve], title: &str, out: &Path) -> Result<()> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(
-            (0f64..kmax.log2().ceil()).with_key_points(log2_ticks(kmax)),
-            0f64..100f64,
-        )
+        .build_cartesian_2d(0f64..kmax.log2().ceil(), 0f64..100f64)
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
+        // One label per power of two (integer log2 K), each printed once.
+        .x_labels(log2_ticks(kmax).len())
         .x_desc("K (candidates, log2)")
         .y_desc("Success@K (%)")
         .x_label_formatter(&|x| format!("{}", 2f64.powf(*x).round() as u64))

@@ -117,7 +117,7 @@ impl Intervention {
     /// domain (`map-only` / `targets-only` are AntMaze's, `custom-only` /
     /// `birds-eye-only` Panda's; `first-view-only` / `second-view-only` fit both).
     pub fn parse_for(s: &str, domain: Domain) -> Result<Intervention, String> {
-        let iv: Intervention = s.parse()?;
+        let iv = Intervention::try_from(s.to_owned())?;
         let owner = match s {
             "custom-only" | "birds-eye-only" => Some(Domain::Panda),
             "map-only" | "targets-only" => Some(Domain::Antmaze),

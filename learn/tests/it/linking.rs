@@ -70,11 +70,11 @@ fn vtla_eval_needs_libtorch_cuda() {
 }
 
 /// In this process (linked like the binaries), libtorch's CUDA backend is
-/// registered exactly when the wheel ships it.
+/// loaded exactly when the wheel ships it.
+#[cfg(target_os = "linux")]
 #[test]
 fn cuda_backend_loaded_iff_wheel_has_it() {
     let has = wheel_lib().join("libtorch_cuda.so").exists();
-    assert_eq!(tch::utils::has_cuda(), has);
     let state = vtla_learn::cuda_state();
     if has {
         assert_ne!(state, vtla_learn::CudaState::NotLinked);

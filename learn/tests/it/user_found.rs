@@ -3,7 +3,7 @@
 
 use vtla::episode::Domain;
 use vtla_learn::eval::Intervention;
-use vtla_learn::plot::{log2_ticks, log_ticks, tick_label};
+use vtla_learn::plot::{log2_ticks, tick_label};
 
 #[test]
 fn success_axis_labels_each_power_of_two_once() {
@@ -20,12 +20,15 @@ fn success_axis_labels_each_power_of_two_once() {
 
 #[test]
 fn loss_axis_labels_are_distinct() {
-    // The reported figure: losses from about 1 to about 44 (val 43.8).
-    let ticks = log_ticks(1.11 * 0.8, 43.8 * 1.2);
-    let labels: Vec<String> = ticks.iter().map(|v| tick_label(*v)).collect();
-    assert_eq!(labels, ["1", "2", "5", "10", "20", "50"]);
-    let small: Vec<String> = log_ticks(0.0031, 0.27).iter().map(|v| tick_label(*v)).collect();
-    assert_eq!(small, ["0.005", "0.01", "0.02", "0.05", "0.1", "0.2"]);
+    // The reported figure printed two ticks near 10 (9.96 and 10.04) both as "10.0".
+    let labels: Vec<String> = [9.96, 10.04, 1.0, 2.0, 50.0, 0.005, 0.01, 0.2, 0.0125]
+        .iter()
+        .map(|v| tick_label(*v))
+        .collect();
+    assert_eq!(
+        labels,
+        ["9.96", "10", "1", "2", "50", "0.005", "0.01", "0.2", "0.0125"]
+    );
 }
 
 #[test]
