@@ -3,10 +3,13 @@
 //!
 //! - [`PandaScorer`]: exact robustness of a Panda joint trajectory from FK
 //!   and the task's predicate table (what an episode stores), and the
-//!   separate motion verdict ([`PandaScorer::check_motion`]: joint limits,
-//!   `|u| <= 1`, swept collisions with [`VERIFY_CLEARANCE`]) that returns the
-//!   clearance or a [`MotionViolation`]; [`PandaScorer::score`] runs both on
-//!   an episode record.
+//!   separate motion verdict ([`PandaScorer::check_motion`]: start `q_0`,
+//!   `q_{t+1} = q_t + u_t dt`, `|u| <= 1`, joint limits, swept collisions
+//!   with [`VERIFY_CLEARANCE`]) that returns the clearance or a
+//!   [`MotionViolation`] (its key: [`MotionReason`]); [`PandaScorer::score`]
+//!   runs both on an episode record.
+//! - [`project_panda`] (`feasible.rs`): a raw Panda sample made executable
+//!   by construction (rate limit, joint limits, controls from the states).
 //! - [`antmaze_robustness`]: exact robustness of an AntMaze torso xy path
 //!   (region discs, [`antmaze_signals`]). Executing candidate actions in the
 //!   simulated ant lives with the ant, in `vtla_datagen::antmaze::execute`.
@@ -17,12 +20,14 @@
 //! Success@K, bootstrap intervals and interventions arrive with the evaluation tool.
 
 mod antmaze;
+mod feasible;
 mod panda;
 mod signals;
 
 pub use antmaze::{ANTMAZE_REGION_RADIUS, antmaze_robustness, antmaze_signals};
+pub use feasible::{PandaMotion, project_panda};
 pub use panda::{
-    MotionViolation, PANDA_DT, PANDA_MAX_CONTROL, PANDA_STEPS, PandaScore, PandaScorer,
-    VERIFY_CLEARANCE, VERIFY_SWEEP, panda_obstacles,
+    MOTION_TOLERANCE, MotionReason, MotionViolation, PANDA_DT, PANDA_MAX_CONTROL, PANDA_STEPS,
+    PandaScore, PandaScorer, VERIFY_CLEARANCE, VERIFY_SWEEP, panda_obstacles,
 };
 pub use signals::{SignalsError, SignalsFile, robustness_json};

@@ -9,19 +9,25 @@
 //!   [`panda_obstacle`] on the flange. The predicates come from the task's
 //!   [`ApTable`] (name -> kind and object), so the scorer needs nothing but
 //!   what an episode stores;
-//! - **motion** ([`PandaScorer::check_motion`]): joint position and velocity
-//!   limits ([`Chain::check_trajectory`] at [`PANDA_DT`]), controls
-//!   `|u| <= 1` rad/s, and the swept collision check of the arm's real
-//!   collision geometry (the convex hulls of franka_ros' collision meshes)
-//!   against the scene's obstacle spheres, the table and itself, with
+//! - **motion** ([`PandaScorer::check_motion`]), the generator's own
+//!   verification: the start `q_0` is the task's (within
+//!   [`MOTION_TOLERANCE`]), the states integrate the controls (`q_{t+1} = q_t
+//!   + u_t dt` at [`PANDA_DT`], within [`MOTION_TOLERANCE`]), controls
+//!   `|u| <= 1` rad/s ([`PANDA_MAX_CONTROL`], the task's bound, so no state
+//!   moves faster; the URDF's velocity limits are looser), joint position
+//!   limits, and the swept collision check of the arm's real collision
+//!   geometry (the convex hulls of franka_ros' collision meshes) against the
+//!   scene's obstacle spheres, the table and itself, with
 //!   [`VERIFY_CLEARANCE`] to spare at the resolution of [`VERIFY_SWEEP`].
-//!   It returns the clearance or the first [`MotionViolation`].
+//!   It returns the clearance or the first [`MotionViolation`], whose
+//!   [`MotionReason`] is a key; [`PandaScorer::motion_reasons`] lists every
+//!   failing check.
 //!
-//! A trajectory is 65 states `q_0..q_64` and 64 controls `u_0..u_63`
-//! (`q_{t+1} = q_t + u_t dt` in the generator; the motion check reads the
-//! velocities from the states and bounds the controls separately, it does not
-//! check that the two agree). [`PandaScorer::score`] runs both verdicts on a
-//! record read from an episode.
+//! A trajectory is 65 states `q_0..q_64` and 64 controls `u_0..u_63`.
+//! [`PandaScorer::project`] turns a raw sample into one that passes every
+//! check but the swept one by construction ([`super::project_panda`]).
+//! [`PandaScorer::score`] runs both verdicts on a record read from an
+//! episode.
 //!
 //! ```
 //! use vtla::eval::{PandaScorer, PANDA_STEPS};
@@ -31,7 +37,7 @@
 //! // Standing still at q0 in an empty scene: no collision, and `True` holds.
 //! let q = vec![PANDA_Q0; PANDA_STEPS + 1];
 //! let u = vec![[0.0; 7]; PANDA_STEPS];
-//! let clearance = scorer.check_motion(&q, &u, &[]).expect("q0 is clear");
+//! let clearance = scorer.check_motion(&PANDA_Q0, &q, &u, &[]).expect("q0 is clear");
 //! assert!(clearance > 0.0);
 //! assert_eq!(scorer.robustness(&Formula::True, &ApTable::new(), &q), f64::INFINITY);
 //! # Ok::<(), vtla::robot::RobotError>(())
@@ -43,12 +49,14 @@ use nalgebra::{Point3, Vector3};
 
 use crate::episode::RecordMsg;
 use crate::robot::{
-    Chain, CollisionModel, CollisionOptions, Hit, Obstacle, Pose, Robot, RobotError, SweepChecker,
-    SweepOptions, panda_base,
+    Chain, CollisionModel, CollisionOptions, Hit, HitKind, Obstacle, Pose, Robot, RobotError,
+    SweepChecker, SweepOptions, panda_base,
 };
 use crate::scene::{ObjectRole, SceneObject};
 use crate::stl::predicate::{PandaGoal, panda_obstacle};
 use crate::stl::{ApTable, ApType, Formula, Monitor};
+
+use super::feasible::{PandaMotion, project_panda};
 
 /// Seconds per control step of a Panda trajectory (REFERENCE section 3).
 pub const PANDA_DT: f64 = 0.05;
@@ -72,13 +80,59 @@ pub const VERIFY_SWEEP: SweepOptions = SweepOptions {
     self_collision: true,
 };
 
+/// Tolerance of the motion verdict's equalities: the start `q_0` and the
+/// integration `q_{t+1} = q_t + u_t dt`, per joint (rad).
+pub const MOTION_TOLERANCE: f64 = 1e-6;
+
+/// Why a Panda motion fails the verdict, as a key: the reasons counted in
+/// evaluation's `tasks.jsonl`, `summary.json` and `report.md`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum MotionReason {
+    /// Not one more state than controls.
+    Shape,
+    /// `q_0` is not the task's start (beyond [`MOTION_TOLERANCE`]).
+    Start,
+    /// `q_{t+1} != q_t + u_t dt` (beyond [`MOTION_TOLERANCE`]).
+    Consistency,
+    /// A control above [`PANDA_MAX_CONTROL`] or not finite.
+    Control,
+    /// A state outside the joint position limits.
+    JointLimit,
+    /// The swept arm touches an obstacle or the table.
+    Collision,
+    /// The swept arm touches itself.
+    SelfCollision,
+    /// The swept check could not run (forward kinematics rejected a state).
+    Kinematics,
+}
+
+impl MotionReason {
+    /// The reason's key (its serde name), e.g. `joint_limit`.
+    pub fn key(self) -> &'static str {
+        match self {
+            MotionReason::Shape => "shape",
+            MotionReason::Start => "start",
+            MotionReason::Consistency => "consistency",
+            MotionReason::Control => "control",
+            MotionReason::JointLimit => "joint_limit",
+            MotionReason::Collision => "collision",
+            MotionReason::SelfCollision => "self_collision",
+            MotionReason::Kinematics => "kinematics",
+        }
+    }
+}
+
 /// Why a Panda motion fails [`PandaScorer::check_motion`]: the first
-/// violation found, in the order the checks run (shape, limits, controls,
-/// collisions).
+/// violation found, in the order the checks run (shape, start, consistency,
+/// controls, joint limits, collisions).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MotionViolation {
-    /// The states are not one more than the controls, or a row is not 7 wide.
+    /// The states are not one more than the controls.
     #[error("{states} states for {controls} controls (want one more state than controls)")]
     Shape {
         /// Number of states given.
@@ -86,7 +140,27 @@ pub enum MotionViolation {
         /// Number of controls given.
         controls: usize,
     },
-    /// A joint position or velocity limit ([`Chain::check_trajectory`]).
+    /// `q_0` differs from the task's start by more than [`MOTION_TOLERANCE`].
+    #[error("q_0 of joint {joint} is {value}, the start is {start}")]
+    Start {
+        /// Joint index (0-based).
+        joint: usize,
+        /// `q_0` of that joint.
+        value: f64,
+        /// The start of that joint.
+        start: f64,
+    },
+    /// `q_{t+1}` differs from `q_t + u_t dt` by more than [`MOTION_TOLERANCE`].
+    #[error("q_{{{}}} of joint {joint} is {error} rad from q_{step} + u_{step} dt", step + 1)]
+    Consistency {
+        /// Control index `t`.
+        step: usize,
+        /// Joint index (0-based).
+        joint: usize,
+        /// `q_{t+1} - (q_t + u_t dt)` (NaN when a value is not finite).
+        error: f64,
+    },
+    /// A joint position limit ([`Chain::check_limits`]).
     #[error(transparent)]
     Limits(RobotError),
     /// A control above [`PANDA_MAX_CONTROL`] (or not finite).
@@ -108,13 +182,33 @@ pub enum MotionViolation {
 }
 
 impl MotionViolation {
-    /// A short label: `limits` (shape, limits, controls) or `collision`.
+    /// A short label: `limits` (shape, start, consistency, limits, controls)
+    /// or `collision`.
     pub fn kind(&self) -> &'static str {
         match self {
             MotionViolation::Shape { .. }
+            | MotionViolation::Start { .. }
+            | MotionViolation::Consistency { .. }
             | MotionViolation::Limits(_)
             | MotionViolation::Control { .. } => "limits",
             MotionViolation::Collision(_) | MotionViolation::Sweep(_) => "collision",
+        }
+    }
+
+    /// The violation's [`MotionReason`].
+    pub fn reason(&self) -> MotionReason {
+        match self {
+            MotionViolation::Shape { .. } => MotionReason::Shape,
+            MotionViolation::Start { .. } => MotionReason::Start,
+            MotionViolation::Consistency { .. } => MotionReason::Consistency,
+            MotionViolation::Limits(_) => MotionReason::JointLimit,
+            MotionViolation::Control { .. } => MotionReason::Control,
+            MotionViolation::Collision(Hit {
+                kind: HitKind::SelfCollision { .. },
+                ..
+            }) => MotionReason::SelfCollision,
+            MotionViolation::Collision(_) => MotionReason::Collision,
+            MotionViolation::Sweep(_) => MotionReason::Kinematics,
         }
     }
 }
@@ -178,6 +272,13 @@ impl PandaScorer {
         &self.chain
     }
 
+    /// The projection ([`project_panda`]) of the raw next states `raw` from
+    /// `start` within the arm's joint limits: states and controls that pass
+    /// every check of [`Self::check_motion`] but the swept one.
+    pub fn project(&self, start: &[f64; 7], raw: &[[f64; 7]]) -> PandaMotion {
+        project_panda(start, raw, self.chain.limits())
+    }
+
     /// The arm's collision geometry.
     pub fn collision(&self) -> &CollisionModel {
         &self.collision
@@ -230,48 +331,129 @@ impl PandaScorer {
     }
 
     /// The motion verdict of states `q` (65 for a full trajectory) and
-    /// controls `u` (one fewer) among the scene `objects` (only obstacles
-    /// matter, see [`panda_obstacles`]): joint position and velocity limits
-    /// at [`PANDA_DT`], `|u| <= 1` rad/s, then the swept collision check
-    /// ([`VERIFY_SWEEP`]). `Ok` carries the smallest distance of the arm to
-    /// the obstacles, the table and itself over the swept trajectory (m).
+    /// controls `u` (one fewer) from the task's start `start` among the scene
+    /// `objects` (only obstacles matter, see [`panda_obstacles`]), the checks
+    /// the generator's demonstrations pass, in this order: `q_0 = start` and
+    /// `q_{t+1} = q_t + u_t dt` ([`PANDA_DT`]) within [`MOTION_TOLERANCE`],
+    /// `|u| <= 1` rad/s ([`PANDA_MAX_CONTROL`], the task's bound, tighter than
+    /// the URDF's velocity limits), the joint position limits, then the swept
+    /// collision check ([`VERIFY_SWEEP`]). `Ok` carries the smallest distance
+    /// of the arm to the obstacles, the table and itself over the swept
+    /// trajectory (m); `Err` the first violation.
     pub fn check_motion(
         &self,
+        start: &[f64; 7],
         q: &[[f64; 7]],
         u: &[[f64; 7]],
         objects: &[SceneObject],
     ) -> Result<f64, MotionViolation> {
-        self.check_motion_among(q, u, &panda_obstacles(objects))
+        self.check_motion_among(start, q, u, &panda_obstacles(objects))
     }
 
     /// [`Self::check_motion`] against explicit `obstacles`.
     pub fn check_motion_among(
         &self,
+        start: &[f64; 7],
         q: &[[f64; 7]],
         u: &[[f64; 7]],
         obstacles: &[Obstacle],
     ) -> Result<f64, MotionViolation> {
+        self.kinematic_violations(start, q, u, true)
+            .into_iter()
+            .next()
+            .map_or(Ok(()), Err)?;
+        self.sweep(q, obstacles)
+    }
+
+    /// Every reason (sorted, once each) for which [`Self::check_motion`]
+    /// rejects the motion: unlike it, all the checks run (the swept check
+    /// too, unless the shape is wrong). Empty when the motion passes.
+    pub fn motion_reasons(
+        &self,
+        start: &[f64; 7],
+        q: &[[f64; 7]],
+        u: &[[f64; 7]],
+        objects: &[SceneObject],
+    ) -> Vec<MotionReason> {
+        let mut reasons: Vec<MotionReason> = self
+            .kinematic_violations(start, q, u, false)
+            .iter()
+            .map(MotionViolation::reason)
+            .collect();
+        if !reasons.contains(&MotionReason::Shape) {
+            if let Err(v) = self.sweep(q, &panda_obstacles(objects)) {
+                reasons.push(v.reason());
+            }
+        }
+        reasons.sort_unstable();
+        reasons.dedup();
+        reasons
+    }
+
+    /// The checks before the swept one, in [`Self::check_motion`]'s order:
+    /// the first violation of each (only the first of all with `first`).
+    fn kinematic_violations(
+        &self,
+        start: &[f64; 7],
+        q: &[[f64; 7]],
+        u: &[[f64; 7]],
+        first: bool,
+    ) -> Vec<MotionViolation> {
+        let mut out = Vec::new();
         if q.len() != u.len() + 1 {
-            return Err(MotionViolation::Shape {
+            out.push(MotionViolation::Shape {
                 states: q.len(),
                 controls: u.len(),
             });
+            return out;
         }
-        self.chain
-            .check_trajectory(q, PANDA_DT)
-            .map_err(MotionViolation::Limits)?;
-        for (step, ut) in u.iter().enumerate() {
-            if let Some(joint) = ut
-                .iter()
-                .position(|v| !v.is_finite() || v.abs() > PANDA_MAX_CONTROL)
-            {
-                return Err(MotionViolation::Control {
+        let close = |a: f64, b: f64| (a - b).abs() <= MOTION_TOLERANCE;
+        if let Some(joint) = (0..7).find(|&j| !close(q[0][j], start[j])) {
+            out.push(MotionViolation::Start {
+                joint,
+                value: q[0][joint],
+                start: start[joint],
+            });
+            if first {
+                return out;
+            }
+        }
+        let consistency = u.iter().enumerate().find_map(|(step, ut)| {
+            (0..7).find_map(|joint| {
+                let error = q[step + 1][joint] - (q[step][joint] + ut[joint] * PANDA_DT);
+                (error.is_nan() || error.abs() > MOTION_TOLERANCE)
+                    .then_some(MotionViolation::Consistency { step, joint, error })
+            })
+        });
+        if let Some(v) = consistency {
+            out.push(v);
+            if first {
+                return out;
+            }
+        }
+        let control = u.iter().enumerate().find_map(|(step, ut)| {
+            ut.iter()
+                .position(|v| v.is_nan() || v.abs() > PANDA_MAX_CONTROL)
+                .map(|joint| MotionViolation::Control {
                     step,
                     joint,
                     value: ut[joint],
-                });
+                })
+        });
+        if let Some(v) = control {
+            out.push(v);
+            if first {
+                return out;
             }
         }
+        if let Some(e) = q.iter().find_map(|qt| self.chain.check_limits(qt).err()) {
+            out.push(MotionViolation::Limits(e));
+        }
+        out
+    }
+
+    /// The swept collision check ([`VERIFY_SWEEP`]) of the states `q`.
+    fn sweep(&self, q: &[[f64; 7]], obstacles: &[Obstacle]) -> Result<f64, MotionViolation> {
         let sweep = SweepChecker::new(&self.chain, &self.collision, VERIFY_SWEEP);
         let report = sweep.check(q, obstacles).map_err(MotionViolation::Sweep)?;
         match report.first_hit {
@@ -283,10 +465,13 @@ impl PandaScorer {
     /// Both verdicts of states `q` and controls `u` on the task of an episode
     /// record (its formula, predicate table and scene objects), e.g.
     /// `scorer.score(&episode.record, &q, &u)`.
+    /// The start is `q[0]` itself (an episode stores no other); use
+    /// [`Self::check_motion`] to hold a candidate to the task's start.
     pub fn score(&self, record: &RecordMsg, q: &[[f64; 7]], u: &[[f64; 7]]) -> PandaScore {
+        let start = q.first().copied().unwrap_or([f64::NAN; 7]);
         PandaScore {
             robustness: self.robustness(&record.formula_json, &record.aps, q),
-            motion: self.check_motion(q, u, &record.objects),
+            motion: self.check_motion(&start, q, u, &record.objects),
         }
     }
 }
@@ -298,7 +483,7 @@ mod tests {
     use nalgebra::{Matrix4, Vector4};
 
     use super::*;
-    use crate::robot::{HitKind, PANDA_Q0};
+    use crate::robot::PANDA_Q0;
     use crate::scene::Shape;
     use crate::stl::ApInfo;
 
@@ -430,7 +615,24 @@ mod tests {
         // Joint 4 at 0 rad: outside its range [-3.0718, -0.0698].
         let mut q = vec![PANDA_Q0; PANDA_STEPS + 1];
         q[10][3] = 0.0;
-        let err = scorer.check_motion(&q, &still, &[]).unwrap_err();
+        let err = scorer.check_motion(&PANDA_Q0, &q, &still, &[]).unwrap_err();
+        assert!(
+            matches!(
+                &err,
+                MotionViolation::Consistency {
+                    step: 9,
+                    joint: 3,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let mut q = vec![PANDA_Q0; PANDA_STEPS + 1];
+        for s in &mut q {
+            s[3] = 0.0;
+        }
+        let err = scorer.check_motion(&q[0], &q, &still, &[]).unwrap_err();
+        assert_eq!(err.reason(), MotionReason::JointLimit);
         assert!(
             matches!(&err, MotionViolation::Limits(RobotError::JointLimit { joint, .. }) if joint == "panda_joint4"),
             "{err}"
@@ -443,30 +645,39 @@ mod tests {
         for s in q.iter_mut().skip(6) {
             s[0] += 1.5 * PANDA_DT;
         }
-        let err = scorer.check_motion(&q, &u, &[]).unwrap_err();
+        let err = scorer.check_motion(&PANDA_Q0, &q, &u, &[]).unwrap_err();
         assert!(
             matches!(err, MotionViolation::Control { step: 5, joint: 0, value } if value == 1.5),
             "{err}"
         );
         assert_eq!(err.kind(), "limits");
-        // The same jump of the states in one step without a control: a
-        // velocity limit (0.15 rad in 0.05 s = 3 rad/s > 2.175).
+        assert_eq!(
+            scorer.motion_reasons(&PANDA_Q0, &q, &u, &[]),
+            vec![MotionReason::Control]
+        );
+        // The same jump of the states in one step without a control: the
+        // states do not integrate the controls.
         let mut q = vec![PANDA_Q0; PANDA_STEPS + 1];
         for s in q.iter_mut().skip(6) {
             s[0] += 0.15;
         }
-        let err = scorer.check_motion(&q, &still, &[]).unwrap_err();
+        let err = scorer.check_motion(&PANDA_Q0, &q, &still, &[]).unwrap_err();
         assert!(
-            matches!(
-                err,
-                MotionViolation::Limits(RobotError::VelocityLimit { step: 5, .. })
-            ),
+            matches!(err, MotionViolation::Consistency { step: 5, joint: 0, error } if (error - 0.15).abs() < 1e-12),
+            "{err}"
+        );
+        // Starting 1e-5 rad off the task's start.
+        let mut start = PANDA_Q0;
+        start[6] += 1e-5;
+        let q = vec![PANDA_Q0; PANDA_STEPS + 1];
+        let err = scorer.check_motion(&start, &q, &still, &[]).unwrap_err();
+        assert!(
+            matches!(err, MotionViolation::Start { joint: 6, .. }),
             "{err}"
         );
         // 65 states need 64 controls.
-        let q = vec![PANDA_Q0; PANDA_STEPS + 1];
         assert!(matches!(
-            scorer.check_motion(&q, &still[1..], &[]),
+            scorer.check_motion(&PANDA_Q0, &q, &still[1..], &[]),
             Err(MotionViolation::Shape {
                 states: 65,
                 controls: 63
@@ -488,7 +699,9 @@ mod tests {
         // through it.
         let (flange40, _) = dh_flange_link7(&q[40]);
         let on_path = object(3, ObjectRole::Obstacle, flange40, 0.05);
-        let err = scorer.check_motion(&q, &u, &[on_path]).unwrap_err();
+        let err = scorer
+            .check_motion(&PANDA_Q0, &q, &u, &[on_path])
+            .unwrap_err();
         let MotionViolation::Collision(hit) = err else {
             panic!("{err}")
         };
@@ -496,7 +709,7 @@ mod tests {
         assert!(hit.step <= 40);
         // A target (not an obstacle) at the same place is no obstacle.
         let target = object(4, ObjectRole::Target, flange40, 0.05);
-        let clear = scorer.check_motion(&q, &u, &[target]).unwrap();
+        let clear = scorer.check_motion(&PANDA_Q0, &q, &u, &[target]).unwrap();
         // A sphere of radius 0.1 centred 2 m behind the base and 1.5 m up.
         // Upper bound: the flange point lies on the arm's geometry, so the
         // clearance is at most the flange's distance to the sphere's surface.
@@ -507,7 +720,7 @@ mod tests {
         // and the arm itself, and the clearance is theirs alone.
         let far_c = Vector3::new(-2.0, 0.0, 1.5);
         let far = object(5, ObjectRole::Obstacle, far_c, 0.1);
-        let with_far = scorer.check_motion(&q, &u, &[far]).unwrap();
+        let with_far = scorer.check_motion(&PANDA_Q0, &q, &u, &[far]).unwrap();
         let (f0, _) = dh_flange_link7(&q[0]);
         let shoulder = Vector3::new(0.0, 0.0, 0.933);
         assert!((far_c - shoulder).norm() - 1.21 - 0.1 > 0.7);

@@ -8,6 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod episode_format;
+mod eval_feasible;
 mod robot_collision;
 mod robot_fk;
 mod robot_ik;
