@@ -72,7 +72,10 @@ pub struct Execution {
 }
 
 impl Execution {
-    fn new(observations: Vec<[f64; OBS_DIM]>, actions: Vec<[f64; ACT_DIM]>) -> Execution {
+    pub(super) fn new(
+        observations: Vec<[f64; OBS_DIM]>,
+        actions: Vec<[f64; ACT_DIM]>,
+    ) -> Execution {
         let n = actions.len();
         Execution {
             xy: observations[..n].iter().map(|o| [o[0], o[1]]).collect(),
@@ -90,7 +93,7 @@ impl Execution {
 
 /// The standing ant at `start`'s xy in `maze`, after checking that `start`
 /// is that ant's observation.
-fn standing_ant(maze: &Maze, start: &[f64; OBS_DIM]) -> Result<Ant> {
+pub(super) fn standing_ant(maze: &Maze, start: &[f64; OBS_DIM]) -> Result<Ant> {
     let ant = Ant::new(Some(maze), [start[0], start[1]]);
     let fresh = ant.observation();
     if let Some(i) = (0..OBS_DIM).find(|&i| {

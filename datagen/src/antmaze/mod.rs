@@ -17,7 +17,10 @@
 //!
 //! For evaluation, [`execute_actions`] replays a candidate's actions and
 //! [`follow_path`] tracks a candidate's xy path with the same follower and
-//! gait, both in the same ant from an episode's start state (execute.rs).
+//! gait, both in the same ant from an episode's start state (execute.rs);
+//! [`track_path`] executes a candidate's xy path closed loop with a
+//! time-indexed tracker and [`wall_crossing`] finds a path through a wall
+//! cell (track.rs).
 //!
 //! [`Maze`] holds the map and the frame (4 m cells, `x = 4(col+0.5) - 24`,
 //! `y = 18 - 4(row+0.5)` for the large maze). Every random choice of record `i`
@@ -45,6 +48,7 @@ pub mod maze;
 pub mod record;
 pub mod rollout;
 pub mod tasks;
+pub mod track;
 
 pub use ant::{ACT_DIM, Ant, OBS_DIM};
 pub use astar::{SearchMode, plan};
@@ -57,3 +61,4 @@ pub use maze::{Cell, Maze};
 pub use record::{AntRecord, Demonstration};
 pub use rollout::{HORIZON, Rollout};
 pub use tasks::{Family, Structure, TaskPlan};
+pub use track::{TrackParams, Tracked, track_path, wall_crossing};

@@ -69,16 +69,33 @@ impl Rollout {
         steps: usize,
         stop_early: bool,
     ) -> Rollout {
+        let goal = follower.waypoints().last().copied().unwrap_or(start);
+        let steer =
+            |_: usize, obs: &[f64; OBS_DIM]| follower.command([obs[0], obs[1]], [obs[15], obs[16]]);
+        Self::run_with(maze, start, goal, steer, gait, steps, stop_early)
+    }
+
+    /// [`Rollout::run`] with any controller: `steer(t, o_t)` gives the gait's
+    /// heading and speed at control step `t`; `goal` is the point the stuck
+    /// check measures the distance to.
+    pub fn run_with(
+        maze: &Maze,
+        start: [f64; 2],
+        goal: [f64; 2],
+        mut steer: impl FnMut(usize, &[f64; OBS_DIM]) -> (f64, f64),
+        gait: &GaitParams,
+        steps: usize,
+        stop_early: bool,
+    ) -> Rollout {
         let mut ant = Ant::new(Some(maze), start);
         let mut gait = Gait::new(gait.clone(), 0.0);
-        let goal = follower.waypoints().last().copied().unwrap_or(start);
         let mut observations = Vec::with_capacity(steps + 1);
         let mut actions = Vec::with_capacity(steps);
         let mut obs = ant.observation();
         observations.push(obs);
         let (mut fell_at, mut stuck_at, mut wall_contact_steps) = (None, None, 0);
         for t in 0..steps {
-            let (heading, speed) = follower.command([obs[0], obs[1]], [obs[15], obs[16]]);
+            let (heading, speed) = steer(t, &obs);
             let a = gait.control(heading, speed, &obs);
             ant.step(&a);
             obs = ant.observation();

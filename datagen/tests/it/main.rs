@@ -14,6 +14,7 @@ mod antmaze_observation;
 mod antmaze_rollout;
 mod antmaze_routes;
 mod antmaze_tasks;
+mod antmaze_track;
 mod cli_output;
 mod datagen_cli;
 mod dataset_resume;

@@ -16,8 +16,9 @@ use crate::panda::tasks::{PandaTask, panda_aps};
 pub enum Rejection {
     /// Exact robustness is not positive.
     Robustness(f64),
-    /// The motion verdict of [`PandaScorer::check_motion`]: a joint
-    /// position, velocity or control limit, or a contact of the swept check.
+    /// The motion verdict of [`PandaScorer::check_motion`] (the one
+    /// evaluation applies to candidates): the start, the integration of the
+    /// controls, a control or joint limit, or a contact of the swept check.
     Motion(MotionViolation),
 }
 
@@ -60,7 +61,10 @@ impl PandaSolver {
         let verdict = if rho.is_nan() || rho <= 0.0 {
             Err(Rejection::Robustness(rho))
         } else {
-            match self.scorer.check_motion(&q, u, &task.scene.objects) {
+            match self
+                .scorer
+                .check_motion(&self.q0, &q, u, &task.scene.objects)
+            {
                 Ok(clearance) => Ok(Demonstration {
                     q,
                     u: u.to_vec(),

@@ -1,0 +1,107 @@
+//! `track_path`, evaluation's executed verdict: the demonstrations' own xy
+//! paths, executed by the time-indexed tracker from their start states,
+//! satisfy their formulas (calibration of the verdict on ground truth), and
+//! an execution is reproducible.
+
+use vtla::eval::antmaze_robustness;
+use vtla::stl::Formula;
+use vtla_datagen::antmaze::calibrate::antmaze_aps;
+use vtla_datagen::antmaze::{
+    FollowerParams, GaitParams, GenerateConfig, Maze, TrackParams, generate_record, track_path,
+    wall_crossing,
+};
+
+/// Records of the calibration: seed 21, indices 0..CALIBRATION_RECORDS, one
+/// demonstration each (the four families in turn).
+const CALIBRATION_RECORDS: u64 = 16;
+
+/// The demonstrations of `CALIBRATION_RECORDS` generated records (exactly
+/// what the episode writer stores: raw f64 observations and `xy`; 13 of the
+/// 16 records have one), each xy path tracked closed loop from its
+/// observation 0: the goal is at least 95% ending upright with the formula's
+/// robustness > 0 on the executed torso path. The generated paths
+/// themselves never cross a wall cell.
+///
+/// Ignored: the tracker does not meet the goal yet (measured 8 of 13 at the
+/// default lead 10, see `vtla_datagen::antmaze::track`); run with
+/// `--ignored` to measure it again.
+#[test]
+#[ignore = "the time-indexed tracker passes 8 of 13 demonstrations, below the 95% goal"]
+fn demonstration_paths_executed_by_the_tracker_satisfy_their_formulas() {
+    let maze = Maze::large();
+    let cfg = GenerateConfig {
+        seed: 21,
+        demos_per_record: 1,
+        ..GenerateConfig::default()
+    };
+    let (mut tried, mut passed) = (0, 0);
+    let mut failures = Vec::new();
+    for index in 0..CALIBRATION_RECORDS {
+        let Some(rec) = generate_record(&maze, &cfg, index).record else {
+            continue;
+        };
+        let formula: Formula = rec.formula.parse().unwrap();
+        let aps = antmaze_aps(&rec.objects);
+        for d in &rec.demos {
+            assert_eq!(wall_crossing(&maze, &d.xy), None, "record {index}");
+            let run = track_path(
+                &maze,
+                &d.observations[0],
+                &d.xy,
+                &TrackParams::default(),
+                &FollowerParams::default(),
+                &GaitParams::default(),
+            )
+            .unwrap();
+            assert_eq!(run.execution.xy.len(), 512);
+            let rho = antmaze_robustness(&formula, &aps, &run.execution.xy);
+            tried += 1;
+            if run.execution.upright() && rho > 0.0 {
+                passed += 1;
+            } else {
+                failures.push((index, rho, run.execution.fell_at, run.wall_contact_steps));
+            }
+        }
+    }
+    assert!(tried >= 12, "only {tried} demonstrations");
+    assert!(
+        passed as f64 >= 0.95 * tried as f64,
+        "{passed} of {tried} pass; failures (record, robustness, fell_at, wall steps): {failures:?}"
+    );
+}
+
+/// One path executed twice gives identical output (a fresh single-threaded
+/// rapier world per execution), and a path that waits at the start keeps the
+/// ant there.
+#[test]
+fn an_executed_path_replays_identically() {
+    let maze = Maze::large();
+    let start_xy = maze.cell_centre((1, 1));
+    let start = vtla_datagen::antmaze::Ant::new(Some(&maze), start_xy).observation();
+    // Along row 1 to the centre of (1, 3) (8 m) over 200 steps, then wait.
+    let path: Vec<[f64; 2]> = (0..512)
+        .map(|t| {
+            let s = (t as f64 / 200.0).min(1.0);
+            [start_xy[0] + 8.0 * s, start_xy[1]]
+        })
+        .collect();
+    let p = TrackParams::default();
+    let (f, g) = (FollowerParams::default(), GaitParams::default());
+    let a = track_path(&maze, &start, &path, &p, &f, &g).unwrap();
+    let b = track_path(&maze, &start, &path, &p, &f, &g).unwrap();
+    assert!(a == b);
+    assert!(a.execution.upright());
+    // It arrives: within 0.5 m of the end (the follower stops within 0.15 m).
+    let end = a.execution.observations[512];
+    assert!(
+        (end[0] - path[511][0]).hypot(end[1] - path[511][1]) < 0.5,
+        "{end:?}"
+    );
+    let wait = vec![start_xy; 512];
+    let w = track_path(&maze, &start, &wait, &p, &f, &g).unwrap();
+    let end = w.execution.observations[512];
+    assert!(
+        (end[0] - start_xy[0]).hypot(end[1] - start_xy[1]) < 0.3,
+        "{end:?}"
+    );
+}
