@@ -10,6 +10,7 @@
 mod cli_vtla;
 mod crate_floors;
 mod episode_format;
+mod eval_feasible;
 mod robot_collision;
 mod robot_fk;
 mod robot_ik;

@@ -12,6 +12,7 @@ mod antmaze_determinism;
 mod antmaze_rollout;
 mod antmaze_routes;
 mod antmaze_tasks;
+mod antmaze_track;
 mod cli_output;
 mod datagen_cli;
 mod dataset_resume;

@@ -34,6 +34,7 @@ pub mod follower;
 pub mod gait;
 pub mod maze;
 pub mod rollout;
+pub mod track;
 
 pub use ant::{ACT_DIM, Ant, OBS_DIM, upright};
 pub use error::{AntMazeError, Result};
@@ -42,3 +43,4 @@ pub use follower::{Follower, FollowerParams};
 pub use gait::{Gait, GaitParams};
 pub use maze::{Cell, Maze};
 pub use rollout::{HORIZON, Rollout};
+pub use track::{TrackParams, Tracked, track_path, wall_crossing};
