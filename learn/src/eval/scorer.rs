@@ -115,9 +115,9 @@ impl TaskScorer {
         self.strict_failure(task, rows).is_none()
     }
 
-    /// Why [`Self::strict`] fails, or `None` when it passes: Panda
-    /// `joint_limits` (position or velocity limit), `control` (a control above
-    /// 1 rad/s) or `collision` (the swept arm); AntMaze `fell` (the torso
+    /// Why [`Self::strict`] fails, or `None` when it passes: Panda the
+    /// generator's motion verdict's reason ([`vtla::eval::MotionReason::key`]:
+    /// `consistency`, `control`, `joint_limit`, `collision`, ...); AntMaze `fell` (the torso
     /// left upright), `formula` (the executed path misses the formula) or
     /// `no_start` (the episode has no start state).
     pub fn strict_failure(&self, task: &ScoredTask<'_>, rows: &[f32]) -> Option<&'static str> {
@@ -128,12 +128,11 @@ impl TaskScorer {
                     .chunks_exact(14)
                     .map(|r| std::array::from_fn(|j| r[7 + j] as f64))
                     .collect();
-                match p.check_motion(&q, &u, &task.episode.record.objects) {
-                    Ok(_) => None,
-                    Err(vtla::eval::MotionViolation::Control { .. }) => Some("control"),
-                    Err(e) if e.kind() == "limits" => Some("joint_limits"),
-                    Err(_) => Some("collision"),
-                }
+                // The model's rows start after q_0 = ego, so the start holds
+                // by construction; every other check is the generator's.
+                p.check_motion(&q[0], &q, &u, &task.episode.record.objects)
+                    .err()
+                    .map(|e| e.reason().key())
             }
             (Domain::Antmaze, _) => {
                 let actions: Vec<[f64; 8]> = rows

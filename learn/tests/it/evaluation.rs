@@ -419,13 +419,23 @@ fn the_strict_verdict_passes_stored_demonstrations_and_rejects_what_breaks_them(
     assert!(scorer.robustness(&task, &rows) > 0.0);
     assert!(scorer.strict(&task, &rows));
     assert_eq!(scorer.strict_failure(&task, &rows), None);
+    let clean = rows.clone();
     rows[7] = 1.5;
     assert!(!scorer.strict(&task, &rows));
+    // q_1 no longer follows from q_0 and u_0: the generator's first check.
+    assert_eq!(scorer.strict_failure(&task, &rows), Some("consistency"));
+    // The same control with every later state moved along by (1.5 - u_0) dt:
+    // consistent again, and over the 1 rad/s bound.
+    let shift = ((1.5 - u[0][0]) * 0.05) as f32;
+    for t in 0..u.len() {
+        rows[14 * t] += shift;
+    }
     assert_eq!(scorer.strict_failure(&task, &rows), Some("control"));
-    rows[7] = u[0][0] as f32;
-    // Joint 1 pushed far past its limit (2.9 rad) at one step.
+    // Joint 1 pushed far past its limit (2.9 rad) at one step: q_2 then
+    // breaks q_{t+1} = q_t + u_t dt first.
+    let mut rows = clean;
     rows[14] = 4.0;
-    assert_eq!(scorer.strict_failure(&task, &rows), Some("joint_limits"));
+    assert_eq!(scorer.strict_failure(&task, &rows), Some("consistency"));
 
     // AntMaze: a stored demonstration's actions executed in the rapier ant
     // from its start state satisfy the formula; standing still does not.
