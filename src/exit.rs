@@ -27,7 +27,9 @@ pub struct Refusal(Box<dyn std::error::Error + Send + Sync + 'static>);
 
 impl Refusal {
     /// `err` (an error or a message) as a refusal.
-    pub fn new(err: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>) -> anyhow::Error {
+    pub fn new(
+        err: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+    ) -> anyhow::Error {
         anyhow::Error::new(Refusal(err.into()))
     }
 }
@@ -40,7 +42,10 @@ pub fn is_refusal(err: &anyhow::Error) -> bool {
 /// The exit status of a command's `result`: prints the error chain once
 /// (`error: a: b: c`) and returns [`REFUSED`] when the chain holds a
 /// [`Refusal`] or `refused` says so, else [`FAILED`].
-pub fn exit_status(result: anyhow::Result<()>, refused: impl Fn(&anyhow::Error) -> bool) -> ExitCode {
+pub fn exit_status(
+    result: anyhow::Result<()>,
+    refused: impl Fn(&anyhow::Error) -> bool,
+) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -27,8 +27,8 @@ use vtla_datagen::antmaze::generate::{GOAL_TOLERANCE, start_position};
 use vtla_datagen::antmaze::{
     Ant, Family, Follower, FollowerParams, Gait, GaitParams, HORIZON, Maze, Rollout, TaskPlan,
 };
-use vtla_sim::render::{LABEL_SCALE, draw_text, write_png};
 use vtla_datagen::seed::record_rng;
+use vtla_sim::render::{LABEL_SCALE, draw_text, write_png};
 
 fn open_floor_speed(heading_deg: f64) -> f64 {
     let heading = heading_deg.to_radians();

@@ -13,11 +13,11 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use vtla::exit::Refusal;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use vtla::episode::Domain as EpisodeDomain;
+use vtla::exit::Refusal;
 use vtla_datagen::episode::{self, DatasetConfig, PaletteChoice, Progress, Shard};
 
 /// How often a run whose stderr is not a terminal logs a progress line.

@@ -27,7 +27,7 @@
 pub mod antmaze;
 pub mod episode;
 pub mod panda;
-pub mod seed;
 pub mod scene_file;
+pub mod seed;
 pub mod summary;
 pub mod task_list;

@@ -12,11 +12,11 @@ use vtla::scene::SceneObject;
 use vtla_datagen::antmaze::{Family as AntFamily, GenerateConfig, Maze, TaskPlan, generate_record};
 use vtla_datagen::episode::serde_name;
 use vtla_datagen::panda::{PandaSolver, SceneConfig, Skeleton, sample_record_task};
+use vtla_datagen::seed::record_rng;
 use vtla_sim::render::{
     ContactSheet, Mark, MazeLayout, MazeRaster, PandaRenderConfig, PandaRenderer, RASTER_SIZE,
     TableScene, write_png,
 };
-use vtla_datagen::seed::record_rng;
 
 use crate::generate_cmd::Domain;
 

@@ -173,7 +173,8 @@ mod tests {
 
     #[test]
     fn refusals_anywhere_in_the_chain_exit_with_2() {
-        let refused: anyhow::Result<()> = Err(Refusal::new("--k 0: must be >= 1")).context("sampling");
+        let refused: anyhow::Result<()> =
+            Err(Refusal::new("--k 0: must be >= 1")).context("sampling");
         assert!(is_refusal(refused.as_ref().unwrap_err()));
         let config: anyhow::Result<()> = Err(anyhow::Error::new(LearnError::Config {
             origin: "run.toml".into(),

@@ -176,10 +176,7 @@ pub fn success_curves(runs: &[Curve], title: &str, out: &Path) -> Result<()> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(
-            0f64..kmax.log2().ceil(),
-            0f64..100f64,
-        )
+        .build_cartesian_2d(0f64..kmax.log2().ceil(), 0f64..100f64)
         .map_err(|e| err(e.to_string()))?;
     // One label per power of two (`log2_ticks`); a tick plotters puts between
     // two integers stays unlabelled, so no label repeats.

@@ -12,8 +12,8 @@ use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryRead
 
 use super::decoded::{Demonstration, Episode, EpisodeImage};
 use super::format::{
-    DemoMsg, Domain, FORMAT_VERSION, RecordMsg, readable_version, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
-    TOPIC_ROBUSTNESS,
+    DemoMsg, Domain, FORMAT_VERSION, RecordMsg, RobustnessMsg, TOPIC_DEMO, TOPIC_RECORD,
+    TOPIC_ROBUSTNESS, readable_version,
 };
 use super::{EpisodeError, Result};
 use crate::camera::CameraCalibration;

@@ -19,7 +19,15 @@ fn dependencies(package: &str) -> BTreeSet<String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let out = Command::new(env!("CARGO"))
         .current_dir(root)
-        .args(["tree", "--offline", "--locked", "-e", "normal,build", "--prefix", "none"])
+        .args([
+            "tree",
+            "--offline",
+            "--locked",
+            "-e",
+            "normal,build",
+            "--prefix",
+            "none",
+        ])
         .args(["--format", "{p}", "-p", package])
         .output()
         .expect("running cargo tree");
@@ -34,7 +42,10 @@ fn dependencies(package: &str) -> BTreeSet<String> {
         .filter_map(|l| l.split_whitespace().next())
         .map(str::to_owned)
         .collect();
-    assert!(names.contains(package), "{package} not in its own tree:\n{text}");
+    assert!(
+        names.contains(package),
+        "{package} not in its own tree:\n{text}"
+    );
     names
 }
 
@@ -43,14 +54,20 @@ fn the_learning_crate_stands_on_the_simulation_crate_not_the_generator() {
     let learn = dependencies("vtla-learn");
     assert!(learn.contains("vtla-sim"), "{learn:?}");
     assert!(learn.contains("torch-sys"), "{learn:?}");
-    assert!(!learn.contains("vtla-datagen"), "vtla-learn depends on vtla-datagen again");
+    assert!(
+        !learn.contains("vtla-datagen"),
+        "vtla-learn depends on vtla-datagen again"
+    );
 }
 
 #[test]
 fn only_the_learning_crate_links_libtorch() {
     for package in ["vtla", "vtla-sim", "vtla-datagen"] {
         let deps = dependencies(package);
-        assert!(!deps.contains("torch-sys"), "{package} depends on torch-sys");
+        assert!(
+            !deps.contains("torch-sys"),
+            "{package} depends on torch-sys"
+        );
         assert!(!deps.contains("tch"), "{package} depends on tch");
     }
 }
@@ -58,8 +75,17 @@ fn only_the_learning_crate_links_libtorch() {
 #[test]
 fn the_simulation_crate_does_not_depend_on_the_generator() {
     let sim = dependencies("vtla-sim");
-    assert!(sim.contains("rapier3d-f64") && sim.contains("wgpu"), "{sim:?}");
-    assert!(!sim.contains("vtla-datagen") && !sim.contains("vtla-learn"), "{sim:?}");
+    assert!(
+        sim.contains("rapier3d-f64") && sim.contains("wgpu"),
+        "{sim:?}"
+    );
+    assert!(
+        !sim.contains("vtla-datagen") && !sim.contains("vtla-learn"),
+        "{sim:?}"
+    );
     let core = dependencies("vtla");
-    assert!(!core.contains("vtla-sim") && !core.contains("wgpu"), "{core:?}");
+    assert!(
+        !core.contains("vtla-sim") && !core.contains("wgpu"),
+        "{core:?}"
+    );
 }

@@ -6,8 +6,8 @@
 use vtla::episode::Dataset;
 use vtla::eval::{MotionViolation, PandaScorer, antmaze_robustness};
 use vtla_datagen::antmaze::{FollowerParams, GaitParams, Maze, upright};
-use vtla_sim::antmaze::{execute_actions, follow_path};
 use vtla_datagen::panda::VERIFY_CLEARANCE;
+use vtla_sim::antmaze::{execute_actions, follow_path};
 
 use crate::episode_roundtrip::{fast_antmaze, fast_panda, make};
 

@@ -12,8 +12,8 @@ use vtla::episode::{Dataset, Domain, Episode};
 use vtla::eval::{PandaScorer, antmaze_robustness};
 use vtla::palette::Palette;
 use vtla_datagen::antmaze::{Ant, Maze};
-use vtla_sim::render::EpisodeViews;
 use vtla_datagen::scene_file::{Limits, Scene, SceneFile};
+use vtla_sim::render::EpisodeViews;
 
 use super::episode_roundtrip::{fast_antmaze, fast_panda, make};
 

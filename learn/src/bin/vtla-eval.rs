@@ -6,12 +6,12 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, Parser, Subcommand};
 use vtla::episode::Dataset;
 use vtla::eval::RobustnessArgs;
-use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
 use vtla_learn::cli::{self, Progress as Bar};
+use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
 use vtla_learn::{DeviceChoice, Generator};
 
 /// Evaluate trained Vision-TL-Action runs and score trajectories against STL tasks.
@@ -251,14 +251,17 @@ fn tasks(data: &Path, set: &SetArgs) -> Result<()> {
 
 fn success(a: &SuccessArgs) -> Result<()> {
     if let Some(t) = a.threads {
-        anyhow::ensure!(t >= 1, "--threads {t}: must be >= 1");
+        if t < 1 {
+            return Err(cli::Refusal::new(format!("--threads {t}: must be >= 1")));
+        }
         tch::set_num_threads(t);
     }
     let domain = Dataset::open(&a.data)
         .with_context(|| format!("opening dataset {}", a.data.display()))?
         .index()
         .domain;
-    let intervention = Intervention::parse_for(&a.intervention, domain).map_err(cli::Refusal::new)?;
+    let intervention =
+        Intervention::parse_for(&a.intervention, domain).map_err(cli::Refusal::new)?;
     let device = cli::resolve_device(a.device)?;
     let opts = SuccessOptions {
         run: a.run.clone(),
@@ -500,17 +503,20 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
         let spec = eval::read_spec(e)?;
         let results = eval::read_results(e)?;
         if results.is_empty() {
-            bail!("{} has no finished task", e.display());
+            return Err(cli::Refusal::new(format!(
+                "{} has no finished task",
+                e.display()
+            )));
         }
         let missing = eval::missing_pairs(&spec, &results);
         if let Some((key, seed)) = missing.first() {
-            bail!(
+            return Err(cli::Refusal::new(format!(
                 "{} is incomplete: {} (task, seed) pairs missing, first record {} seed {seed}; \
                  finish it by rerunning its `vtla-eval success` command",
                 e.display(),
                 missing.len(),
                 key.record
-            );
+            )));
         }
         let s = Summary::new(&spec, &results);
         let label = spec.label();

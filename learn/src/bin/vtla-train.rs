@@ -4,13 +4,13 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use vtla::episode::Dataset;
+use vtla_learn::cli::{self, Progress};
 use vtla_learn::config::{ModelKind, Preset, RunConfig};
 use vtla_learn::data::TensorCache;
 use vtla_learn::train::{self, Event, TrainOptions, cache_spec};
-use vtla_learn::cli::{self, Progress};
 use vtla_learn::{DeviceChoice, Generator};
 
 /// Train Vision-TL-Action models and their baselines from datagen episodes.
@@ -169,7 +169,9 @@ fn resolve(a: &TrainArgs, data: &Path) -> Result<RunConfig> {
 fn run_train(a: &TrainArgs) -> Result<()> {
     if a.dry_run {
         let Some(data) = &a.data else {
-            bail!("--dry-run needs --data DIR (its domain picks the shapes)");
+            return Err(cli::Refusal::new(
+                "--dry-run needs --data DIR (its domain picks the shapes)",
+            ));
         };
         let config = resolve(a, data)?;
         let doc = serde_json::json!({
@@ -182,7 +184,9 @@ fn run_train(a: &TrainArgs) -> Result<()> {
         return Ok(());
     }
     let (Some(data), Some(out)) = (&a.data, &a.out) else {
-        bail!("--data DIR and --out RUN are required (see --help)");
+        return Err(cli::Refusal::new(
+            "--data DIR and --out RUN are required (see --help)",
+        ));
     };
     let config = resolve(a, data)?;
     let device = cli::resolve_device(a.device)?;
@@ -306,7 +310,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
         )
     })?;
     if a.k < 1 {
-        bail!("--k {}: must be >= 1", a.k);
+        return Err(cli::Refusal::new(format!("--k {}: must be >= 1", a.k)));
     }
     let demo = Vec::<i64>::try_from(&cache.demo_record)?
         .iter()

@@ -459,16 +459,15 @@ impl RunConfig {
         }
         if !m.loss_channel_weights.is_empty()
             && (m.loss_channel_weights.len() != m.traj_dim as usize
-                || m.loss_channel_weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
+                || m.loss_channel_weights
+                    .iter()
+                    .any(|w| !(w.is_finite() && *w >= 0.0))
                 || m.loss_channel_weights.iter().sum::<f64>() <= 0.0)
         {
             return bad(
                 "model.loss_channel_weights",
                 format!("{:?}", m.loss_channel_weights),
-                &format!(
-                    "empty or {} finite weights >= 0, not all 0",
-                    m.traj_dim
-                ),
+                &format!("empty or {} finite weights >= 0, not all 0", m.traj_dim),
             );
         }
         if m.unet_base % 8 != 0 {

@@ -31,7 +31,10 @@ fn unknown_keys_and_bad_values_name_the_origin_and_the_key() {
         .merge_toml("[train]\nlrr = 0.001\n", "over.toml")
         .unwrap_err()
         .to_string();
-    assert!(err.starts_with("config over.toml:") && err.contains("lrr"), "{err}");
+    assert!(
+        err.starts_with("config over.toml:") && err.contains("lrr"),
+        "{err}"
+    );
     let err = small()
         .merge_toml("[model]\nheads = 0\n", "over.toml")
         .unwrap_err()
@@ -43,7 +46,14 @@ fn unknown_keys_and_bad_values_name_the_origin_and_the_key() {
         .merge_toml("[model]\nheads = 7\n", "over.toml")
         .unwrap_err()
         .to_string();
-    assert_eq!(d % 7 != 0, err.contains("a multiple of model.heads"), "{err}");
-    let err = small().merge_toml("[train\n", "bad.toml").unwrap_err().to_string();
+    assert_eq!(
+        d % 7 != 0,
+        err.contains("a multiple of model.heads"),
+        "{err}"
+    );
+    let err = small()
+        .merge_toml("[train\n", "bad.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.starts_with("config bad.toml:"), "{err}");
 }

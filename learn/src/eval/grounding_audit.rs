@@ -287,7 +287,11 @@ impl AuditLayout<'_> {
 /// Dominance, top-5 hit, ID-swap shift and localisation error (see the module
 /// docs) of one attention `att` (`[N][L]`, rows of AP nodes summing to 1) and
 /// the same attention on the swapped graph, averaged over the AP nodes.
-pub fn head_metrics(l: &AuditLayout<'_>, att: &[Vec<f64>], att_swapped: &[Vec<f64>]) -> HeadMetrics {
+pub fn head_metrics(
+    l: &AuditLayout<'_>,
+    att: &[Vec<f64>],
+    att_swapped: &[Vec<f64>],
+) -> HeadMetrics {
     let (mut dom, mut top, mut shift, mut loc) = (vec![], vec![], vec![], vec![]);
     for &(n, o) in l.ap_nodes {
         let row = &att[n];
@@ -396,7 +400,8 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
         grid,
         sizes: &sizes,
     };
-    let metrics = |att: &[Vec<f64>], att_swapped: &[Vec<f64>]| head_metrics(&layout, att, att_swapped);
+    let metrics =
+        |att: &[Vec<f64>], att_swapped: &[Vec<f64>]| head_metrics(&layout, att, att_swapped);
     let mut layers = Vec::new();
     for (l, heads) in f0.attention.iter().enumerate() {
         let heads1 = &f1.attention[l];

@@ -65,9 +65,7 @@ impl FromStr for Intervention {
         Ok(match s {
             "dual" | "none" => Intervention::Dual,
             "first-view-only" | "custom-only" | "map-only" => Intervention::FirstViewOnly,
-            "second-view-only" | "birds-eye-only" | "targets-only" => {
-                Intervention::SecondViewOnly
-            }
+            "second-view-only" | "birds-eye-only" | "targets-only" => Intervention::SecondViewOnly,
             "zero-images" => Intervention::ZeroImages,
             "id-swap" => Intervention::IdSwap,
             "colour-perm" | "color-perm" => Intervention::ColourPerm,

@@ -147,7 +147,11 @@ impl TaskScorer {
 
     /// AntMaze: why `actions` executed open loop fail (see
     /// [`Self::strict_failure`]), or `None`.
-    pub fn antmaze_failure(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> Option<&'static str> {
+    pub fn antmaze_failure(
+        &self,
+        task: &ScoredTask<'_>,
+        actions: &[[f64; 8]],
+    ) -> Option<&'static str> {
         let Some(start) = task
             .episode
             .demos

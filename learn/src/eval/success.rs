@@ -526,13 +526,15 @@ fn evaluate_task<'r>(
             .enumerate()
             .filter(|(_, r)| **r > 0.0)
             .map(|(i, _)| i)
-            .find(|&i| match scorer.strict_failure(&scored, &flat[i * per..(i + 1) * per]) {
-                None => true,
-                Some(cause) => {
-                    *strict_failures.entry(cause.to_owned()).or_insert(0u32) += 1;
-                    false
-                }
-            });
+            .find(
+                |&i| match scorer.strict_failure(&scored, &flat[i * per..(i + 1) * per]) {
+                    None => true,
+                    Some(cause) => {
+                        *strict_failures.entry(cause.to_owned()).or_insert(0u32) += 1;
+                        false
+                    }
+                },
+            );
         (Some(prefix_success(first, &spec.ks)), first)
     } else {
         (None, None)

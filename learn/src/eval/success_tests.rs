@@ -24,7 +24,10 @@ fn a_torn_last_line_is_dropped_and_the_file_cut_back() {
     let torn = &line(5)[..40];
     std::fs::write(&path, format!("{good}{torn}")).unwrap();
     let results = read_results(dir.path()).unwrap();
-    assert_eq!(results.iter().map(|r| r.key.record).collect::<Vec<_>>(), [3, 4]);
+    assert_eq!(
+        results.iter().map(|r| r.key.record).collect::<Vec<_>>(),
+        [3, 4]
+    );
     assert_eq!(std::fs::read_to_string(&path).unwrap(), good);
     // A complete last line without its newline is torn too.
     std::fs::write(&path, format!("{good}{}", line(5))).unwrap();
@@ -40,7 +43,10 @@ fn a_corrupt_earlier_line_is_an_error_naming_it() {
     let err = read_results(dir.path()).unwrap_err().to_string();
     assert!(err.contains("tasks.jsonl line 2"), "{err}");
     // Nothing was cut.
-    assert_eq!(std::fs::read_to_string(dir.path().join("tasks.jsonl")).unwrap(), text);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("tasks.jsonl")).unwrap(),
+        text
+    );
 }
 
 #[test]

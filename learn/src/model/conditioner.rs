@@ -15,9 +15,7 @@ use tch::Tensor;
 use tch::nn::{self, Module};
 
 use super::fusion::Fusion;
-use super::graph_encoder::{
-    GraphEncoder, OracleGraphEncoder, masked_mean, normalised_adjacency,
-};
+use super::graph_encoder::{GraphEncoder, OracleGraphEncoder, masked_mean, normalised_adjacency};
 use super::visual_encoder::VisualEncoder;
 use crate::config::{ModelConfig, ModelKind};
 
@@ -80,7 +78,9 @@ enum Encoder {
         fusion: Fusion,
         out: nn::Linear,
     },
-    Oracle { graph: OracleGraphEncoder },
+    Oracle {
+        graph: OracleGraphEncoder,
+    },
 }
 
 /// The condition network of one model kind.

@@ -60,7 +60,9 @@ impl FlowModel {
                 let w = &cfg.loss_channel_weights;
                 let mean = w.iter().sum::<f64>() / w.len() as f64;
                 let w: Vec<f32> = w.iter().map(|x| (x / mean) as f32).collect();
-                Tensor::from_slice(&w).view([1, 1, -1]).to_device(p.device())
+                Tensor::from_slice(&w)
+                    .view([1, 1, -1])
+                    .to_device(p.device())
             }),
         }
     }

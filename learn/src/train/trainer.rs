@@ -457,18 +457,19 @@ pub fn train_with_cache(
             ck.display().to_string()
         }
     };
-    let save = |step: u64, stage: &str, g: &Generator, adam: &Adam, last: &Path| -> Result<PathBuf> {
-        if !all_finite(&g.vars()) {
-            return Err(LearnError::NonFiniteWeights {
-                step,
-                stage: stage.to_owned(),
-                checkpoint: good(last),
-            });
-        }
-        let path = ck_dir.join(checkpoint::file_name(step));
-        checkpoint::save(&path, cfg, step, &id, &g.vars(), adam, &g.norm.to_tensor())?;
-        Ok(path)
-    };
+    let save =
+        |step: u64, stage: &str, g: &Generator, adam: &Adam, last: &Path| -> Result<PathBuf> {
+            if !all_finite(&g.vars()) {
+                return Err(LearnError::NonFiniteWeights {
+                    step,
+                    stage: stage.to_owned(),
+                    checkpoint: good(last),
+                });
+            }
+            let path = ck_dir.join(checkpoint::file_name(step));
+            checkpoint::save(&path, cfg, step, &id, &g.vars(), adam, &g.norm.to_tensor())?;
+            Ok(path)
+        };
     while step < stop {
         // Stage of this step.
         let (mut si, mut local) = (0usize, step);

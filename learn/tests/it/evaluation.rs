@@ -111,7 +111,10 @@ fn success_at_k_reads_nested_prefixes_and_summaries_average_seeds() {
     assert!(!partial.complete);
     let missing = eval::missing_pairs(&spec(&ks, &[1, 2]), &rs[..3]);
     assert_eq!(missing.len(), 1);
-    assert_eq!((missing[0].0.record, missing[0].1), (rs[3].key.record, rs[3].seed));
+    assert_eq!(
+        (missing[0].0.record, missing[0].1),
+        (rs[3].key.record, rs[3].seed)
+    );
     assert_eq!(partial.tasks, 1);
     assert_eq!(partial.success[&16].per_seed.len(), 2);
 }
@@ -132,7 +135,10 @@ fn compare_and_summary_print_the_same_rate() {
     let s = Summary::new(&spec(&ks, &seeds), &rs);
     let c = eval::paired(("a", &rs, &ks), ("b", &rs, &ks)).unwrap();
     assert_eq!(c.effects[0].a, 9.375);
-    assert_eq!(format!("{:.2}", c.effects[0].a), format!("{:.2}", s.success[&1].mean));
+    assert_eq!(
+        format!("{:.2}", c.effects[0].a),
+        format!("{:.2}", s.success[&1].mean)
+    );
 }
 
 #[test]
@@ -674,7 +680,8 @@ fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
         kept_zero.to_str().unwrap(),
     ]));
     let a = std::fs::read_to_string(rep.join("report.md")).unwrap();
-    let b = std::fs::read_to_string(rep_kept.join("report.md")).unwrap()
+    let b = std::fs::read_to_string(rep_kept.join("report.md"))
+        .unwrap()
         .replace(kept_zero.to_str().unwrap(), zero.to_str().unwrap())
         .replace(kept.to_str().unwrap(), out_s);
     assert_eq!(a, b);
@@ -697,7 +704,10 @@ fn the_command_line_evaluates_resumes_refuses_compares_and_audits() {
     ]);
     let err = String::from_utf8_lossy(&refused.stderr);
     assert_eq!(refused.status.code(), Some(2), "{err}");
-    assert!(err.contains("is incomplete") && err.contains("seed 2027"), "{err}");
+    assert!(
+        err.contains("is incomplete") && err.contains("seed 2027"),
+        "{err}"
+    );
     let gr = tmp.path().join("ground");
     ok(&vtla_eval(&[
         "grounding",

@@ -14,7 +14,6 @@ use vtla_learn::train::{self, checkpoint};
 use crate::fixture;
 use crate::fixture::train_opts as opts;
 
-
 fn weights(run: &Path) -> Vec<(String, Vec<u32>)> {
     let (g, _) = Generator::load(run, Device::Cpu).unwrap();
     g.vars()
@@ -59,7 +58,10 @@ fn a_non_finite_loss_stops_with_the_step_and_the_last_good_checkpoint() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     let line = err.lines().find(|l| l.starts_with("error: ")).unwrap();
-    assert!(line.contains("the run stopped; last good checkpoint: "), "{line}");
+    assert!(
+        line.contains("the run stopped; last good checkpoint: "),
+        "{line}"
+    );
     // The step it names: the first whose loss (or weights) went non-finite,
     // long before the 20 planned.
     assert!(line.contains("non-finite"), "{line}");
@@ -72,7 +74,12 @@ fn a_non_finite_loss_stops_with_the_step_and_the_last_good_checkpoint() {
             for (_, p) in &on_disk {
                 let ck = checkpoint::load(p).unwrap();
                 for (n, t) in &ck.model {
-                    assert_eq!(t.isfinite().all().int64_value(&[]), 1, "{n} in {}", p.display());
+                    assert_eq!(
+                        t.isfinite().all().int64_value(&[]),
+                        1,
+                        "{n} in {}",
+                        p.display()
+                    );
                 }
             }
         }
@@ -80,7 +87,10 @@ fn a_non_finite_loss_stops_with_the_step_and_the_last_good_checkpoint() {
     }
     // metrics.jsonl has no NaN line.
     let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap_or_default();
-    assert!(!metrics.contains("NaN") && !metrics.contains("null,"), "{metrics}");
+    assert!(
+        !metrics.contains("NaN") && !metrics.contains("null,"),
+        "{metrics}"
+    );
 }
 
 #[test]
@@ -98,7 +108,10 @@ fn a_truncated_checkpoint_is_detected_and_the_run_resumes_from_the_one_before() 
     let bytes = std::fs::read(&ck3).unwrap();
     std::fs::write(&ck3, &bytes[..bytes.len() / 2]).unwrap();
     let e = checkpoint::load(&ck3).unwrap_err().to_string();
-    assert!(e.contains(&ck3.display().to_string()) && e.contains("truncated"), "{e}");
+    assert!(
+        e.contains(&ck3.display().to_string()) && e.contains("truncated"),
+        "{e}"
+    );
     let s = train::train(&opts(data, &parts, cfg, None), &mut |_| {}).unwrap();
     assert_eq!(s.step, 4);
     // Resumed from step 2: the same weights as the uninterrupted run, bitwise.
@@ -129,7 +142,10 @@ fn a_second_trainer_on_one_run_is_refused() {
     let metrics = run.join("metrics.jsonl");
     let t0 = std::time::Instant::now();
     while std::fs::read_to_string(&metrics).map_or(true, |s| s.is_empty()) {
-        assert!(t0.elapsed().as_secs() < 120, "the first trainer never started");
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "the first trainer never started"
+        );
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
     let second = train_cmd(data, &run, &cfg).output().unwrap();
@@ -138,9 +154,16 @@ fn a_second_trainer_on_one_run_is_refused() {
     let err = String::from_utf8_lossy(&second.stderr);
     assert!(!second.status.success(), "{err}");
     assert!(err.contains("another trainer is using this run"), "{err}");
-    assert!(err.contains(&run.join("lock").display().to_string()), "{err}");
+    assert!(
+        err.contains(&run.join("lock").display().to_string()),
+        "{err}"
+    );
     // The lock dies with its holder: a third trainer may resume.
-    let third = train_cmd(data, &run, &cfg).arg("--stop-after").arg("1").output().unwrap();
+    let third = train_cmd(data, &run, &cfg)
+        .arg("--stop-after")
+        .arg("1")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&third.stderr);
     assert!(!err.contains("another trainer"), "{err}");
 }
@@ -157,7 +180,8 @@ fn vtla_eval_names_a_truncated_or_foreign_checkpoint() {
     // A valid safetensors file written by another program.
     let foreign = tmp.path().join("foreign.safetensors");
     let data_bytes = vec![0u8; 16];
-    let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![4], &data_bytes).unwrap();
+    let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![4], &data_bytes)
+        .unwrap();
     let st = safetensors::serialize([("w".to_owned(), view)], None).unwrap();
     std::fs::write(&foreign, st).unwrap();
     for (file, what) in [(&cut, "truncated"), (&foreign, "not a vtla checkpoint")] {

@@ -47,9 +47,9 @@ fn antmaze_paper_tokens_are_256_distinct_features_per_view() {
                 .collect();
             let mut distinct = 0;
             for (i, a) in rows.iter().enumerate() {
-                let dup = rows[..i].iter().any(|b| {
-                    a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-7)
-                });
+                let dup = rows[..i]
+                    .iter()
+                    .any(|b| a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-7));
                 distinct += usize::from(!dup);
             }
             assert_eq!(distinct, 256, "view {view}: {distinct} distinct tokens");
@@ -93,10 +93,14 @@ fn gcn(input: i64) -> i64 {
 fn unet(dim: i64, cond: i64, mults: &[i64]) -> i64 {
     let emb = 64;
     let block = |i, o| conv(i, o, 5) + norm(o);
-    let res = |i: i64, o: i64| block(i, o) + block(o, o) + lin(emb, o) + if i != o { conv(i, o, 1) } else { 0 };
+    let res = |i: i64, o: i64| {
+        block(i, o) + block(o, o) + lin(emb, o) + if i != o { conv(i, o, 1) } else { 0 }
+    };
     // LayerNorm, qkv (no bias) to 3 x 4 heads x 32, out back to c.
     let attn = |c: i64| norm(c) + c * 3 * 128 + conv(128, c, 1);
-    let w: Vec<i64> = std::iter::once(dim).chain(mults.iter().map(|m| 64 * m)).collect();
+    let w: Vec<i64> = std::iter::once(dim)
+        .chain(mults.iter().map(|m| 64 * m))
+        .collect();
     let n = mults.len();
     let mut total = lin(64, 256) + lin(256, emb) + lin(cond, 256) + lin(256, emb);
     for i in 0..n {
@@ -127,15 +131,28 @@ fn hand_counts(domain: Domain, kind: ModelKind) -> BTreeMap<String, i64> {
     } else {
         // type 9 x 16, ap_type 3 x 8, object 17 x 32, shape 4 x 8; then
         // [type 16, ts, te, ap 8, object 32, shape 8, left] = 67 wide.
-        c.insert("cond.graph".to_owned(), 9 * 16 + 3 * 8 + 17 * 32 + 4 * 8 + gcn(67));
+        c.insert(
+            "cond.graph".to_owned(),
+            9 * 16 + 3 * 8 + 17 * 32 + 4 * 8 + gcn(67),
+        );
         let stages = [(3, 32), (32, 64), (64, 128), (128, 256)];
         let backbone: i64 = stages.iter().map(|&(i, o)| conv(i, o, 9) + norm(o)).sum();
-        let address = if kind == ModelKind::Vtla { lin(3, 256) } else { 0 };
+        let address = if kind == ModelKind::Vtla {
+            lin(3, 256)
+        } else {
+            0
+        };
         c.insert("cond.visual".to_owned(), backbone + lin(256, 256) + address);
-        c.insert("cond.fusion".to_owned(), 2 * (8 * lin(256, 256) + 2 * norm(256)));
+        c.insert(
+            "cond.fusion".to_owned(),
+            2 * (8 * lin(256, 256) + 2 * norm(256)),
+        );
         c.insert("cond.out".to_owned(), lin(256, 256));
     }
-    c.insert("cond.ego".to_owned(), lin(ego, 64) + lin(64, 64) + lin(64, ego));
+    c.insert(
+        "cond.ego".to_owned(),
+        lin(ego, 64) + lin(64, 64) + lin(64, ego),
+    );
     c.insert("unet".to_owned(), unet(dim, 256 + ego, &mults));
     let total = c.values().sum();
     c.insert("total".to_owned(), total);
@@ -226,7 +243,11 @@ fn linear_attention_is_diffusers() {
             }
         }
         // 1x1 conv to q, k, v: 3 x 4 heads x 32 rows.
-        let proj = |row: usize, n: usize| (0..c).map(|ch| qkv[row * c + ch] * h[ch * t + n]).sum::<f64>();
+        let proj = |row: usize, n: usize| {
+            (0..c)
+                .map(|ch| qkv[row * c + ch] * h[ch * t + n])
+                .sum::<f64>()
+        };
         let mut out = vec![0.0; 128 * t];
         for head in 0..4 {
             let q = |d: usize, n: usize| proj(head * 32 + d, n) / 32f64.sqrt();
@@ -251,7 +272,10 @@ fn linear_attention_is_diffusers() {
         }
         for ch in 0..c {
             for n in 0..t {
-                let o: f64 = (0..128).map(|r| out_w[ch * 128 + r] * out[r * t + n]).sum::<f64>() + out_b[ch];
+                let o: f64 = (0..128)
+                    .map(|r| out_w[ch * 128 + r] * out[r * t + n])
+                    .sum::<f64>()
+                    + out_b[ch];
                 let want = xs(ch, n) + o;
                 let got = y[ch * t + n];
                 assert!((got - want).abs() < 1e-4, "[{ch}, {n}]: {got} vs {want}");
@@ -283,9 +307,30 @@ fn oracle_features_are_telografs_raw_eight() {
     }
     let scaled = OracleGraphEncoder::new(vs.root() / "b", 512, 16, 16, 5, true);
     let want = [
-        5. / 8., 0., 10. / 512., -1. / 24., -1. / 16., -1., -1., -1., //
-        1., -1. / 512., -1. / 512., 6. / 24., 8. / 16., 0.3, 0.5, 1., //
-        0., -1. / 512., -1. / 512., -1. / 24., -1. / 16., -1., -1., -1.,
+        5. / 8.,
+        0.,
+        10. / 512.,
+        -1. / 24.,
+        -1. / 16.,
+        -1.,
+        -1.,
+        -1., //
+        1.,
+        -1. / 512.,
+        -1. / 512.,
+        6. / 24.,
+        8. / 16.,
+        0.3,
+        0.5,
+        1., //
+        0.,
+        -1. / 512.,
+        -1. / 512.,
+        -1. / 24.,
+        -1. / 16.,
+        -1.,
+        -1.,
+        -1.,
     ];
     let got = f64s(&scaled.features(&rows));
     for (a, b) in got.iter().zip(want) {
@@ -318,7 +363,10 @@ fn antmaze_flow_loss_weighs_xy_1_and_actions_0_05() {
         let x1 = Tensor::randn([b, t, d], (Kind::Float, Device::Cpu));
         let x0 = Tensor::randn([b, t, d], (Kind::Float, Device::Cpu));
         let s = Tensor::from_slice(&[0.25f32, 0.75]);
-        let loss = model.flow_loss(&input, &x1, &x0, &s, None).flow.double_value(&[]);
+        let loss = model
+            .flow_loss(&input, &x1, &x0, &s, None)
+            .flow
+            .double_value(&[]);
         // The same velocity by hand, then TeLoGraF's weighting.
         let c = model.conditioner.forward(&input).c;
         let sv = s.view([-1, 1, 1]);

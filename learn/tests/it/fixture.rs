@@ -60,7 +60,12 @@ pub fn antmaze() -> &'static Path {
 
 /// Training options on the CPU: `cfg` on `data` into `out`, stopping after
 /// `stop` steps in total when given.
-pub fn train_opts(data: &Path, out: &Path, cfg: RunConfig, stop: Option<u64>) -> vtla_learn::train::TrainOptions {
+pub fn train_opts(
+    data: &Path,
+    out: &Path,
+    cfg: RunConfig,
+    stop: Option<u64>,
+) -> vtla_learn::train::TrainOptions {
     vtla_learn::train::TrainOptions {
         data: data.to_owned(),
         out: out.to_owned(),

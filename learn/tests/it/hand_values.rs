@@ -41,7 +41,10 @@ fn dominance_top5_swap_shift_and_localisation_by_hand() {
     close(m.top5.unwrap(), 0.5);
     // Preference (m_X - m_Y) / (m_X + m_Y): node 0 from 0.28 / 0.42 to -0.25 / 0.45;
     // node 1 unchanged (shift 0).
-    close(m.swap_shift.unwrap(), (0.28 / 0.42 + 0.25 / 0.45 + 0.0) / 2.0);
+    close(
+        m.swap_shift.unwrap(),
+        (0.28 / 0.42 + 0.25 / 0.45 + 0.0) / 2.0,
+    );
     // Token centres in view 0 at (0.5, 0.5), (2.5, 0.5), (0.5, 2.5), (2.5, 2.5) px.
     let err = |a: [f64; 4], t: [f64; 2]| {
         let s: f64 = a.iter().sum();
@@ -51,7 +54,10 @@ fn dominance_top5_swap_shift_and_localisation_by_hand() {
     };
     let e0 = err([0.26, 0.04, 0.03, 0.02], [1.0, 1.0]);
     let e1 = err([0.30, 0.06, 0.05, 0.15], [2.0, 1.5]);
-    close(e1, (0.75f64.powi(2) + (0.68f64 / 0.56 - 1.5).powi(2)).sqrt());
+    close(
+        e1,
+        (0.75f64.powi(2) + (0.68f64 / 0.56 - 1.5).powi(2)).sqrt(),
+    );
     close(m.loc_error_px.unwrap(), (e0 + e1) / 2.0);
 }
 

@@ -32,7 +32,10 @@ fn train_on_fixture(args: &[&str], out: &Path) -> (Option<i32>, String) {
         .arg(out)
         .output()
         .unwrap();
-    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 /// The first line of `err` containing `needle`.
@@ -90,7 +93,10 @@ fn device_cuda_without_gpu_exits_2() {
         return; // a GPU machine: the request is valid there
     }
     let out = tempfile::tempdir().unwrap();
-    let (code, err) = train_on_fixture(&["--device", "cuda", "--preset", "small"], &out.path().join("run"));
+    let (code, err) = train_on_fixture(
+        &["--device", "cuda", "--preset", "small"],
+        &out.path().join("run"),
+    );
     assert_eq!(code, Some(2), "{err}");
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "{err}");

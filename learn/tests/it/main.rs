@@ -9,5 +9,5 @@ mod fixture;
 mod hand_values;
 mod linking;
 mod model;
-mod user_found;
 mod training;
+mod user_found;

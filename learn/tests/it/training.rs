@@ -16,7 +16,6 @@ use vtla_learn::train::{self, cache_spec};
 use crate::fixture;
 use crate::fixture::train_opts as opts;
 
-
 fn weights(run: &Path) -> Vec<(String, Vec<f32>)> {
     let (g, _) = Generator::load(run, Device::Cpu).unwrap();
     g.vars()
@@ -35,7 +34,13 @@ fn metrics(run: &Path) -> Vec<serde_json::Value> {
 
 /// Successes among `k` candidates per record of `rows` (first demo's start
 /// state), scored by the core scorer.
-fn successes(g: &Generator, cache: &TensorCache, ds: &Dataset, k: i64, rows: &[i64]) -> (usize, usize) {
+fn successes(
+    g: &Generator,
+    cache: &TensorCache,
+    ds: &Dataset,
+    k: i64,
+    rows: &[i64],
+) -> (usize, usize) {
     let scorer = PandaScorer::new().unwrap();
     let (mut ok, mut n) = (0, 0);
     for &row in rows {
@@ -84,7 +89,9 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     let train_rows = cache.rows_of("train");
     assert!(train_rows.len() >= 8 && train_rows.len() < cache.records.len());
     let untrained = {
-        let train = cache.traj.index_select(0, &Tensor::from_slice(&cache.demos_of("train")));
+        let train = cache
+            .traj
+            .index_select(0, &Tensor::from_slice(&cache.demos_of("train")));
         let norm = vtla_learn::data::Normaliser::fit(&train, cfg.data.norm_scale, false);
         let g = Generator::new(cfg.clone(), norm, Device::Cpu);
         successes(&g, &cache, &ds, 8, &train_rows)

@@ -13,7 +13,9 @@ fn success_axis_labels_each_power_of_two_once() {
         .collect();
     assert_eq!(
         labels,
-        ["1", "2", "4", "8", "16", "32", "64", "128", "256", "512", "1024"]
+        [
+            "1", "2", "4", "8", "16", "32", "64", "128", "256", "512", "1024"
+        ]
     );
     assert_eq!(log2_ticks(256.0).len(), 9);
 }
@@ -27,14 +29,19 @@ fn loss_axis_labels_are_distinct() {
         .collect();
     assert_eq!(
         labels,
-        ["9.96", "10", "1", "2", "50", "0.005", "0.01", "0.2", "0.0125"]
+        [
+            "9.96", "10", "1", "2", "50", "0.005", "0.01", "0.2", "0.0125"
+        ]
     );
 }
 
 #[test]
 fn interventions_of_the_other_domain_are_refused() {
     let e = Intervention::parse_for("map-only", Domain::Panda).unwrap_err();
-    assert!(e.contains("custom-only") && e.contains("birds-eye-only"), "{e}");
+    assert!(
+        e.contains("custom-only") && e.contains("birds-eye-only"),
+        "{e}"
+    );
     let e = Intervention::parse_for("birds-eye-only", Domain::Antmaze).unwrap_err();
     assert!(e.contains("map-only") && e.contains("targets-only"), "{e}");
     assert_eq!(

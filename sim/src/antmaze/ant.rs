@@ -124,7 +124,6 @@ pub fn torso_xy(observations: &[[f64; OBS_DIM]]) -> Vec<[f64; 2]> {
     observations.iter().map(|o| [o[0], o[1]]).collect()
 }
 
-
 /// The simulated ant and its world (floor + optional maze walls).
 pub struct Ant {
     world: PhysicsWorld,

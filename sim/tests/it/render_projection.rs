@@ -6,9 +6,7 @@ use vtla::camera::{ImageProjection, PandaView, PinholeCamera, RasterFrame, Token
 use vtla::palette::{Palette, Rgb, UNIQUE};
 use vtla::scene::{ObjectRole, SceneObject, Shape};
 use vtla_sim::antmaze::Maze;
-use vtla_sim::render::{
-    DrawItem, MazeLayout, MazeRaster, Renderer, RendererConfig, TableScene,
-};
+use vtla_sim::render::{DrawItem, MazeLayout, MazeRaster, Renderer, RendererConfig, TableScene};
 
 const W: u32 = 128;
 const H: u32 = 128;
