@@ -240,7 +240,10 @@ impl PyPandaScorer {
     }
 
     /// The motion verdict of states ``q`` ``(T+1, 7)`` and controls ``u``
-    /// ``(T, 7)`` among the record's obstacles (see ``MotionVerdict``).
+    /// ``(T, 7)`` among the record's obstacles (see ``MotionVerdict``): the
+    /// generator's own checks, in order: ``q_{t+1} = q_t + u_t dt``
+    /// (dt 0.05 s, 1e-6), ``|u| <= 1`` rad/s, joint limits, swept collisions
+    /// at 1 mm (the start is ``q[0]``).
     fn check_motion(
         &self,
         py: Python<'_>,
@@ -257,7 +260,11 @@ impl PyPandaScorer {
             ));
         }
         let scorer = &self.inner;
-        let verdict = py.detach(|| scorer.check_motion(&qs[0], &us[0], &rec.objects));
+        // The generator's verdict starts at the task's start, `q[0]` here.
+        let Some(start) = qs[0].first().copied() else {
+            return Err(PyValueError::new_err("check_motion needs q with at least one state"));
+        };
+        let verdict = py.detach(|| scorer.check_motion(&start, &qs[0], &us[0], &rec.objects));
         Ok(match verdict {
             Ok(c) => PyMotionVerdict {
                 ok: true,

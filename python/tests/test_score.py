@@ -54,10 +54,15 @@ def test_panda_motion_verdict(panda_dir):
     assert v.clearance == d.scalars["clearance"]
     s = scorer.score(rec, d.q, d.u)
     assert s.success and s.robustness == d.robustness and s.motion.clearance == v.clearance
-    # Controls above 1 rad/s are illegal.
-    bad = scorer.check_motion(rec, d.q, d.u * 0 + 1.5)
+    # Controls above 1 rad/s are illegal, even when the states follow them
+    # (q_{t+1} = q_t + u_t dt, dt = 0.05 s).
+    fast = d.u * 0 + 1.5
+    q_fast = d.q[0] + np.concatenate([np.zeros((1, 7)), np.cumsum(fast * 0.05, axis=0)])
+    bad = scorer.check_motion(rec, q_fast, fast)
     assert not bad and bad.kind == "limits" and "rad/s" in bad.message and bad.clearance is None
-    # A jump between two states breaks the velocity limit.
+    # Controls the states do not follow are refused too.
+    assert not scorer.check_motion(rec, d.q, fast)
+    # A jump between two states breaks q_{t+1} = q_t + u_t dt.
     q = d.q.copy()
     q[30:, 0] += 1.0
     jump = scorer.check_motion(rec, q, d.u)
