@@ -35,8 +35,12 @@ def compare(ds_dir):
     demos = 0
     for rec, ep in zip(ds, ref):
         m = ep["record"]
-        # The record message, whole and field by field.
-        assert rec.message == m
+        # The record message, whole (its graph tables as rows, the form
+        # read_episodes gives for both format versions) and field by field.
+        msg = dict(rec.message, graph=dict(rec.message["graph"]))
+        for f in ("features", "edges", "object_nodes"):
+            msg["graph"][f] = read_episodes.rows(msg["graph"][f], f)
+        assert msg == m
         for key in ["index", "domain", "seed", "family", "family_code", "split", "formula",
                     "formula_json", "formula_id", "objects", "aps", "tokens"]:
             assert getattr(rec, key) == m[key], key

@@ -123,13 +123,31 @@ _MESSAGE_FIELDS = ["index", "domain", "seed", "family", "family_code", "split", 
                    "formula_json", "formula_id", "objects", "aps", "tokens"]
 
 
+# Field order of the format-3 row objects (the order of format 2's arrays):
+# format 3 writes graph tables and routes as arrays of objects, format 2 as
+# arrays of arrays (docs/episode-format.md); both read as rows.
+_ROW_FIELDS = {
+    "features": ("type", "t_start", "t_end", "ap_type", "object_id", "shape", "left"),
+    "edges": ("child", "parent"),
+    "object_nodes": ("node", "id"),
+    "route": ("row", "col"),
+}
+
+
+def _rows(items: List[Any], field: str) -> List[List[Any]]:
+    names = _ROW_FIELDS[field]
+    return [[r[k] for k in names] if isinstance(r, dict) else list(r) for r in items]
+
+
 def _record(parts: Dict[str, Any]) -> Record:
     m = json.loads(parts["message"])
     g = m["graph"]
     graph = GraphFeatures(
-        features=np.asarray(g["features"], dtype=np.float32).reshape(-1, 7),
-        edges=np.asarray(g["edges"], dtype=np.int64).reshape(-1, 2),
-        object_nodes=np.asarray(g["object_nodes"], dtype=np.int64).reshape(-1, 2),
+        features=np.asarray(_rows(g["features"], "features"), dtype=np.float32).reshape(-1, 7),
+        edges=np.asarray(_rows(g["edges"], "edges"), dtype=np.int64).reshape(-1, 2),
+        object_nodes=np.asarray(_rows(g["object_nodes"], "object_nodes"), dtype=np.int64).reshape(
+            -1, 2
+        ),
     )
     demos = [
         Demonstration(
@@ -137,7 +155,7 @@ def _record(parts: Dict[str, Any]) -> Record:
             robustness=d["robustness"],
             arrays=d["arrays"],
             scalars=d["scalars"],
-            route=[tuple(c) for c in d["route"]],
+            route=[tuple(c) for c in _rows(d["route"], "route")],
         )
         for d in parts["demos"]
     ]
