@@ -262,7 +262,9 @@ impl PyPandaScorer {
         let scorer = &self.inner;
         // The generator's verdict starts at the task's start, `q[0]` here.
         let Some(start) = qs[0].first().copied() else {
-            return Err(PyValueError::new_err("check_motion needs q with at least one state"));
+            return Err(PyValueError::new_err(
+                "check_motion needs q with at least one state",
+            ));
         };
         let verdict = py.detach(|| scorer.check_motion(&start, &qs[0], &us[0], &rec.objects));
         Ok(match verdict {
