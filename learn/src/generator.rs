@@ -1,13 +1,15 @@
 //! [`Generator`]: a model with its normaliser and config on a device, made
 //! fresh from a [`RunConfig`] or loaded from a checkpoint; samples candidate
-//! trajectories in the dataset's units.
+//! trajectories in the dataset's units (a Panda model that generates controls,
+//! [`Plan::Controls`], has them integrated from `q_0` into the dataset's
+//! `[q_{t+1}, u_t]` rows by [`integrate_controls`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use tch::{Device, Tensor, nn};
+use tch::{Device, Kind, Tensor, nn};
 
-use crate::config::RunConfig;
+use crate::config::{Plan, RunConfig};
 use crate::data::{Normaliser, TensorCache, condition_input};
 use crate::error::{LearnError, Result};
 use crate::model::{ConditionInput, FlowModel};
@@ -186,10 +188,29 @@ impl Generator {
             let n = batch.min(k - done);
             let x0 = Draws::new(seed, chunk).normal(&[batch, t, d], device);
             let x = self.model.sample(&repeated, &x0, steps).narrow(0, 0, n);
-            out.push(self.norm.denormalise(&x).to_device(Device::Cpu));
+            let x = self.norm.denormalise(&x).to_device(Device::Cpu);
+            out.push(match self.config.data.plan {
+                Plan::States => x,
+                Plan::Controls => integrate_controls(&x, &one.ego.to_device(Device::Cpu)),
+            });
             done += n;
             chunk += 1;
         }
         Tensor::cat(&out, 0)
     }
+}
+
+/// The Panda rows `[k, T, 14]` = `[q_{t+1}, u_t]` of generated controls
+/// `u` `[k, T, 7]` (dataset units) from the start `q0` `[1, 7]` or `[7]`:
+/// `u` clamped to `|u| <= PANDA_MAX_CONTROL` (bounded by construction),
+/// `q_{t+1} = q_t + u_t dt` summed in `f64` from `q_0`, returned as `f32`.
+/// Joint limits are left to the projection the scorer applies.
+pub fn integrate_controls(u: &Tensor, q0: &Tensor) -> Tensor {
+    use vtla::eval::{PANDA_DT, PANDA_MAX_CONTROL};
+    let u = u
+        .to_kind(Kind::Double)
+        .clamp(-PANDA_MAX_CONTROL, PANDA_MAX_CONTROL); // [k, T, 7]
+    let q0 = q0.to_kind(Kind::Double).reshape([1, 1, 7]); // [1, 1, 7]
+    let q = q0 + (&u * PANDA_DT).cumsum(1, Kind::Double); // [k, T, 7]
+    Tensor::cat(&[q, u], 2).to_kind(Kind::Float) // [k, T, 14]
 }

@@ -97,6 +97,10 @@ enum Command {
         a: PathBuf,
         /// Evaluation directory B.
         b: PathBuf,
+        /// Pair the strict verdict's success (executable / executed
+        /// Success@K) instead of formula success; both need `success --strict`.
+        #[arg(long)]
+        strict: bool,
         /// Also write the comparison as JSON here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -159,10 +163,19 @@ struct SuccessArgs {
     /// joint-perm, branches-K.
     #[arg(long, default_value = "dual", value_parser = parse_intervention)]
     intervention: String,
-    /// Also report the strict verdict (Panda: joint/velocity limits and a
-    /// collision-free sweep; AntMaze: the candidate executed in the ant).
+    /// Also report the strict verdict beside formula Success@K, with the
+    /// reasons of failures: Panda executable Success@K (start, q/u
+    /// consistency, |u| <= 1 rad/s, joint limits, the swept real hulls 1 mm
+    /// clear); AntMaze executed Success@K (the candidate's xy path tracked
+    /// closed loop by the rapier ant, the formula on the executed path, no
+    /// fall).
     #[arg(long)]
     strict: bool,
+    /// Panda: score the samples as generated (the paper's protocol) instead
+    /// of projecting them onto executable motions first (rate limit |u| <= 1
+    /// rad/s, joint limits, controls recomputed from the states).
+    #[arg(long)]
+    raw: bool,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
@@ -276,6 +289,7 @@ fn success(a: &SuccessArgs) -> Result<()> {
         device,
         intervention,
         strict: a.strict,
+        raw: a.raw,
     };
     let mut pb: Option<Bar> = None;
     let mut views = vtla_sim::render::EpisodeViews::new();
@@ -311,14 +325,20 @@ fn success(a: &SuccessArgs) -> Result<()> {
     let summary = Summary::new(&spec, &results);
     summary.write(&a.out, &machine(device))?;
     for (k, r) in &summary.success {
-        eprintln!("Success@{k}: {:.2} +- {:.2} %", r.mean, r.std);
+        match summary.strict.as_ref().and_then(|m| m.get(k)) {
+            Some(st) => eprintln!(
+                "Success@{k}: {:.2} +- {:.2} % (strict {:.2} +- {:.2} %)",
+                r.mean, r.std, st.mean, st.std
+            ),
+            None => eprintln!("Success@{k}: {:.2} +- {:.2} %", r.mean, r.std),
+        }
     }
     eprintln!("wrote {}", a.out.join("report.md").display());
     Ok(())
 }
 
-fn compare(a: &Path, b: &Path, out: Option<&Path>) -> Result<()> {
-    let c = eval::compare(a, b)?;
+fn compare(a: &Path, b: &Path, strict: bool, out: Option<&Path>) -> Result<()> {
+    let c = eval::compare(a, b, strict)?;
     print!("{}", c.markdown());
     if let Some(out) = out {
         let text = serde_json::to_string_pretty(&c)?;
@@ -559,7 +579,7 @@ fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
     }
     md.push_str("\n![Success@K](success.png)\n\n![per family](families.png)\n");
     for other in evals.iter().skip(1) {
-        let c = eval::compare(&evals[0], other)?;
+        let c = eval::compare(&evals[0], other, false)?;
         md.push_str(&format!(
             "\n## {} vs {}\n\n{}",
             evals[0].display(),
@@ -585,7 +605,7 @@ fn run(args: Args) -> Result<()> {
     match args.command {
         Command::Tasks { data, set } => tasks(&data, &set),
         Command::Success(a) => success(&a),
-        Command::Compare { a, b, out } => compare(&a, &b, out.as_deref()),
+        Command::Compare { a, b, strict, out } => compare(&a, &b, strict, out.as_deref()),
         Command::Grounding(a) => grounding(&a),
         Command::Report { out, title, evals } => report(&out, &title, &evals),
         Command::Robustness(a) => {

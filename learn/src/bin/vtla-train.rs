@@ -124,6 +124,11 @@ struct SampleArgs {
     /// Device.
     #[arg(long, value_enum, default_value = "auto")]
     device: DeviceChoice,
+    /// Panda: write the samples as generated instead of projected onto
+    /// executable motions (rate limit |u| <= 1 rad/s, joint limits, controls
+    /// recomputed from the states; `vtla::eval::project_panda`).
+    #[arg(long)]
+    raw: bool,
     /// Output JSON file (default: standard output).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -321,13 +326,38 @@ fn sample(a: &SampleArgs) -> Result<()> {
     let x = g.sample(&cache, row, &ego, a.k, a.seed, steps); // [K, T, D]
     let (k, t, d) = x.size3()?;
     let flat = Vec::<f32>::try_from(&x.flatten(0, -1))?;
-    let candidates: Vec<Vec<Vec<f32>>> = flat
+    let ego_v = Vec::<f32>::try_from(&ego)?;
+    let projector = match (g.config.domain, a.raw) {
+        (vtla::episode::Domain::Panda, false) => {
+            Some(vtla::eval::PandaScorer::new().context("loading the Panda model")?)
+        }
+        _ => None,
+    };
+    let candidates: Vec<Vec<Vec<f64>>> = flat
         .chunks(t as usize * d as usize)
-        .map(|c| c.chunks(d as usize).map(|r| r.to_vec()).collect())
+        .map(|c| {
+            let mut rows: Vec<Vec<f64>> = c
+                .chunks(d as usize)
+                .map(|r| r.iter().map(|&v| v as f64).collect())
+                .collect();
+            if let Some(p) = &projector {
+                let start: [f64; 7] = std::array::from_fn(|j| ego_v[j] as f64);
+                let raw: Vec<[f64; 7]> =
+                    rows.iter().map(|r| std::array::from_fn(|j| r[j])).collect();
+                let m = p.project(&start, &raw);
+                for (t, r) in rows.iter_mut().enumerate() {
+                    *r = m.q[t + 1].iter().chain(&m.u[t]).copied().collect();
+                }
+            }
+            rows
+        })
         .collect();
-    let layout = match g.config.domain {
-        vtla::episode::Domain::Panda => "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego",
-        vtla::episode::Domain::Antmaze => "row t = [x_t, y_t, a_t (8)]",
+    let layout = match (g.config.domain, a.raw) {
+        (vtla::episode::Domain::Panda, false) => {
+            "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego; projected: q_{t+1} = q_t + u_t dt, |u| <= 1, joint limits"
+        }
+        (vtla::episode::Domain::Panda, true) => "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego; raw",
+        (vtla::episode::Domain::Antmaze, _) => "row t = [x_t, y_t, a_t (8)]",
     };
     let doc = serde_json::json!({
         "record": a.record,
@@ -336,7 +366,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
         "steps": steps,
         "k": k,
         "layout": layout,
-        "ego": Vec::<f32>::try_from(&ego)?,
+        "ego": ego_v,
         "candidates": candidates,
     });
     let text = serde_json::to_string(&doc)?;

@@ -155,6 +155,27 @@ pub struct DataConfig {
     pub norm_scale: f64,
     /// Min-max statistics per time step as well as per channel (default: false Panda, true AntMaze).
     pub norm_per_step: bool,
+    /// What the model generates (default: states): see [`Plan`].
+    #[serde(default)]
+    pub plan: Plan,
+}
+
+/// What a Panda model generates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Plan {
+    /// The dataset's trajectory rows (Panda `[q_{t+1}, u_t]`, 14 channels;
+    /// AntMaze `[x, y, a]`), the paper's parameterisation.
+    #[default]
+    States,
+    /// Panda only: the 7 controls `u_t` (`model.traj_dim = 7`), bounded by
+    /// construction (clamped to `|u| <= 1` rad/s after denormalisation) and
+    /// integrated from `q_0` (`q_{t+1} = q_t + u_t dt`) by the sampler
+    /// ([`crate::Generator::sample_input`] returns the 14-channel rows). The
+    /// flow-matching loss is on the normalised controls themselves, which the
+    /// integration maps one to one onto the states, so the loss needs no
+    /// integration.
+    Controls,
 }
 
 /// One training stage.
@@ -298,6 +319,7 @@ impl RunConfig {
                 image_size: if panda { 128 } else { 64 },
                 norm_scale: if panda { 0.9 } else { 2.5 },
                 norm_per_step: !panda,
+                plan: Plan::States,
             },
             train: TrainConfig {
                 seed: 0,
@@ -498,6 +520,22 @@ impl RunConfig {
                 self.data.image_size.to_string(),
                 "in 8..=1024",
             );
+        }
+        if self.data.plan == Plan::Controls {
+            if self.domain != Domain::Panda {
+                return bad(
+                    "data.plan",
+                    "controls".into(),
+                    "states (controls are Panda only)",
+                );
+            }
+            if m.traj_dim != 7 {
+                return bad(
+                    "model.traj_dim",
+                    m.traj_dim.to_string(),
+                    "7 with data.plan = \"controls\"",
+                );
+            }
         }
         if !(self.data.norm_scale.is_finite() && self.data.norm_scale > 0.0) {
             return bad(

@@ -5,6 +5,7 @@ use tch::{Device, Kind, Tensor};
 
 use super::cache::TensorCache;
 use super::normaliser::Normaliser;
+use crate::config::Plan;
 use crate::model::ConditionInput;
 
 /// One training or evaluation batch.
@@ -52,13 +53,35 @@ pub fn grounding_targets(cache: &TensorCache, rows: &Tensor, device: Device) -> 
 impl Batch {
     /// The batch of demonstration rows `demos`.
     pub fn gather(cache: &TensorCache, norm: &Normaliser, demos: &[i64], device: Device) -> Batch {
+        Self::gather_plan(cache, norm, demos, device, Plan::States)
+    }
+
+    /// [`Self::gather`] with the trajectory channels the model generates
+    /// under `plan` ([`plan_traj`]).
+    pub fn gather_plan(
+        cache: &TensorCache,
+        norm: &Normaliser,
+        demos: &[i64],
+        device: Device,
+        plan: Plan,
+    ) -> Batch {
         let d = Tensor::from_slice(demos);
         let rows = cache.demo_record.index_select(0, &d);
         let ego = cache.ego.index_select(0, &d);
         Batch {
             input: condition_input(cache, &rows, &ego, device),
-            x1: norm.normalise(&cache.traj.index_select(0, &d).to_device(device)),
+            x1: norm.normalise(&plan_traj(&cache.traj.index_select(0, &d), plan).to_device(device)),
             targets: grounding_targets(cache, &rows, device),
         }
+    }
+}
+
+/// The channels of cached trajectories `traj` `[M, T, D]` the model
+/// generates under `plan`: all of them, or (Panda controls) the controls
+/// `u_t`, channels 7..14 of `[q_{t+1}, u_t]`.
+pub fn plan_traj(traj: &Tensor, plan: Plan) -> Tensor {
+    match plan {
+        Plan::States => traj.shallow_clone(),
+        Plan::Controls => traj.narrow(2, 7, 7).contiguous(),
     }
 }

@@ -13,6 +13,6 @@ mod batch;
 mod cache;
 mod normaliser;
 
-pub use batch::{Batch, condition_input, grounding_targets};
+pub use batch::{Batch, condition_input, grounding_targets, plan_traj};
 pub use cache::{CacheSpec, DemoArrays, TensorCache, demo_arrays, view_image, view_images};
 pub use normaliser::Normaliser;

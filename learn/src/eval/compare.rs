@@ -40,6 +40,9 @@ pub struct Comparison {
     pub tasks: usize,
     /// One effect per common budget.
     pub effects: Vec<PairedEffect>,
+    /// Whether the effects are on the strict verdict's success.
+    #[serde(default)]
+    pub strict: bool,
 }
 
 /// Why two evaluations cannot be paired.
@@ -69,13 +72,23 @@ pub enum CompareError {
         /// Budgets of B.
         b: Vec<usize>,
     },
+    /// `--strict` asked of an evaluation without the strict verdict.
+    #[error("{0} has no strict verdict (run `vtla-eval success --strict`)")]
+    NoStrict(String),
     /// An evaluation has no results.
     #[error("{0} has no finished task (run `vtla-eval success` first)")]
     Empty(String),
 }
 
-/// Per task key: the seed-averaged success (0..1) at each budget index.
-fn per_task(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> BTreeMap<TaskKey, Vec<f64>> {
+/// Per task key: the seed-averaged success (0..1) at each budget index
+/// (the strict verdict's with `strict`; a result without it counts as a
+/// failure).
+fn per_task(
+    results: &[TaskResult],
+    ks: &[usize],
+    all_ks: &[usize],
+    strict: bool,
+) -> BTreeMap<TaskKey, Vec<f64>> {
     let idx: Vec<usize> = ks
         .iter()
         .filter_map(|k| all_ks.iter().position(|x| x == k))
@@ -86,7 +99,12 @@ fn per_task(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> BTreeMap<
             .entry(r.key.clone())
             .or_insert_with(|| (vec![0.0; idx.len()], 0));
         for (j, &i) in idx.iter().enumerate() {
-            e.0[j] += r.success.get(i).copied().unwrap_or(false) as u8 as f64;
+            let hit = if strict {
+                r.strict_success.as_ref().and_then(|v| v.get(i).copied())
+            } else {
+                r.success.get(i).copied()
+            };
+            e.0[j] += hit.unwrap_or(false) as u8 as f64;
         }
         e.1 += 1;
     }
@@ -95,27 +113,38 @@ fn per_task(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> BTreeMap<
         .collect()
 }
 
-/// Per budget, `100 * successes / results`: the mean of the seed-averaged
-/// task rates when every task has the same seeds, computed from counts so
-/// that it prints as the summary's mean over seeds does (9.375, not
-/// 9.3749999...).
-fn pooled_percent(results: &[TaskResult], ks: &[usize], all_ks: &[usize]) -> Vec<f64> {
+/// Per budget, `100 * successes / results` (the strict verdict's with
+/// `strict`): the mean of the seed-averaged task rates when every task has
+/// the same seeds, computed from counts so that it prints as the summary's
+/// mean over seeds does (9.375, not 9.3749999...).
+fn pooled_percent(results: &[TaskResult], ks: &[usize], all_ks: &[usize], strict: bool) -> Vec<f64> {
     ks.iter()
         .map(|k| {
             let i = all_ks.iter().position(|x| x == k);
             let hits = results
                 .iter()
-                .filter(|r| i.and_then(|i| r.success.get(i).copied()).unwrap_or(false))
+                .filter(|r| {
+                    i.and_then(|i| {
+                        if strict {
+                            r.strict_success.as_ref().and_then(|v| v.get(i).copied())
+                        } else {
+                            r.success.get(i).copied()
+                        }
+                    })
+                    .unwrap_or(false)
+                })
                 .count();
             100.0 * hits as f64 / results.len().max(1) as f64
         })
         .collect()
 }
 
-/// Paired effects of A - B from their results and budgets.
+/// Paired effects of A - B from their results and budgets, on formula
+/// success or (`strict`) on the strict verdict's.
 pub fn paired(
     (la, ra, ka): (&str, &[TaskResult], &[usize]),
     (lb, rb, kb): (&str, &[TaskResult], &[usize]),
+    strict: bool,
 ) -> std::result::Result<Comparison, CompareError> {
     if ra.is_empty() {
         return Err(CompareError::Empty(la.to_owned()));
@@ -130,8 +159,15 @@ pub fn paired(
             b: kb.to_vec(),
         });
     }
-    let ta = per_task(ra, &ks, ka);
-    let tb = per_task(rb, &ks, kb);
+    if strict {
+        for (l, r) in [(la, ra), (lb, rb)] {
+            if r.iter().any(|r| r.strict_success.is_none()) {
+                return Err(CompareError::NoStrict(l.to_owned()));
+            }
+        }
+    }
+    let ta = per_task(ra, &ks, ka, strict);
+    let tb = per_task(rb, &ks, kb, strict);
     let keys_a: BTreeSet<&TaskKey> = ta.keys().collect();
     let keys_b: BTreeSet<&TaskKey> = tb.keys().collect();
     if keys_a != keys_b {
@@ -150,7 +186,7 @@ pub fn paired(
             first,
         });
     }
-    let (pa, pb) = (pooled_percent(ra, &ks, ka), pooled_percent(rb, &ks, kb));
+    let (pa, pb) = (pooled_percent(ra, &ks, ka, strict), pooled_percent(rb, &ks, kb, strict));
     let effects = ks
         .iter()
         .enumerate()
@@ -176,11 +212,13 @@ pub fn paired(
         b: lb.to_owned(),
         tasks: ta.len(),
         effects,
+        strict,
     })
 }
 
-/// Compares evaluation directories `a` and `b`.
-pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
+/// Compares evaluation directories `a` and `b` (on the strict verdict's
+/// success with `strict`).
+pub fn compare(a: &Path, b: &Path, strict: bool) -> Result<Comparison> {
     let load = |d: &Path| -> Result<(String, Vec<TaskResult>, Vec<usize>)> {
         let spec = read_spec(d)?;
         Ok((spec.label(), read_results(d)?, spec.ks))
@@ -189,7 +227,7 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
     let (lb, rb, kb) = load(b)?;
     let la = format!("{la} [{}]", a.display());
     let lb = format!("{lb} [{}]", b.display());
-    paired((&la, &ra, &ka), (&lb, &rb, &kb)).map_err(|e| LearnError::Evaluation {
+    paired((&la, &ra, &ka), (&lb, &rb, &kb), strict).map_err(|e| LearnError::Evaluation {
         path: a.to_owned(),
         reason: e.to_string(),
     })
@@ -199,8 +237,15 @@ impl Comparison {
     /// A Markdown table of the effects.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "A = {}, B = {}; {} paired tasks (seeds averaged within a task), 95% task-bootstrap intervals ({RESAMPLES} resamples), two-sided sign-flip p.\n\n| K | A (%) | B (%) | A - B (pp) | 95% interval | p |\n| --- | --- | --- | --- | --- | --- |\n",
-            self.a, self.b, self.tasks
+            "A = {}, B = {}; {} paired tasks (seeds averaged within a task), {}, 95% task-bootstrap intervals ({RESAMPLES} resamples), two-sided sign-flip p.\n\n| K | A (%) | B (%) | A - B (pp) | 95% interval | p |\n| --- | --- | --- | --- | --- | --- |\n",
+            self.a,
+            self.b,
+            self.tasks,
+            if self.strict {
+                "strict (executable / executed) success"
+            } else {
+                "formula success"
+            }
         );
         for e in &self.effects {
             s.push_str(&format!(

@@ -27,7 +27,7 @@ pub use grounding_audit::{
     audit_task, head_metrics, headline, js_divergence, paired as paired_grounding, summarise,
 };
 pub use intervention::{Intervention, ViewRenderer};
-pub use scorer::{ScoredTask, TaskScorer};
+pub use scorer::{ScoredTask, TaskScorer, Verdict};
 pub use success::{
     DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks,
     model_input, prefix_success, read_results, read_spec, run_success,

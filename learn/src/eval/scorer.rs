@@ -2,18 +2,24 @@
 //! library's scorers (the same code datagen verifies demonstrations with).
 //!
 //! Candidate layouts are the model's (see `data::cache`):
-//! - Panda `[64, 14]`, row `t` = `[q_{t+1}, u_t]`: the scored joint path is
-//!   `q_0` (the task's initial state) followed by the 64 generated states.
+//! - Panda `[64, 14]`, row `t` = `[q_{t+1}, u_t]`. [`TaskScorer::prepare`]
+//!   turns a raw sample into the scored candidate: by default the projection
+//!   [`vtla::eval::project_panda`] from the task's start `q_0` (rate limit
+//!   `|u| <= 1` rad/s, joint limits, controls recomputed from the states), so
+//!   every candidate is executable by construction apart from collisions;
+//!   with `raw` (the paper's protocol, `vtla-eval success --raw`) the
+//!   sample as generated, `q_0` followed by the 64 generated states.
 //! - AntMaze `[512, 10]`, row `t` = `[x_t, y_t, a_t]`: the scored path is the
 //!   512 generated `(x, y)`.
 //!
 //! [`TaskScorer::robustness`] is the paper's success criterion (exact
-//! robustness at t = 0 > 0). [`TaskScorer::strict`] is the stricter verdict
-//! reported beside it (see its docs).
+//! robustness at t = 0 > 0). [`TaskScorer::strict`] is the executable
+//! verdict reported beside it, with the reasons of a failure (see its docs).
 
 use vtla::episode::{Domain, Episode};
 use vtla::eval::{PandaScorer, antmaze_robustness};
 use vtla::stl::{ApTable, Formula};
+use vtla_sim::antmaze::{FollowerParams, GaitParams, TrackParams, track_path, wall_crossing};
 
 use crate::error::{LearnError, Result};
 
@@ -23,6 +29,29 @@ pub struct TaskScorer {
     domain: Domain,
     panda: Option<PandaScorer>,
     maze: vtla_sim::antmaze::Maze,
+    raw: bool,
+    track: TrackParams,
+    follower: FollowerParams,
+    gait: GaitParams,
+}
+
+/// The strict verdict of one candidate ([`TaskScorer::strict`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Verdict {
+    /// Whether the candidate is executable (Panda) / executed successfully
+    /// (AntMaze).
+    pub pass: bool,
+    /// Why not, as keys (sorted; empty when it passes). Panda: the
+    /// [`vtla::eval::MotionReason`] keys. AntMaze: `fall` (the ant was not
+    /// upright at some step), `executed_formula` (the formula's robustness
+    /// on the executed torso path is not positive), `no_start` (the
+    /// episode has no standing start state).
+    pub reasons: Vec<String>,
+    /// AntMaze: whether the generated path crosses a wall cell
+    /// ([`wall_crossing`]; counted, not a failure by itself).
+    pub wall_crossing: Option<bool>,
+    /// AntMaze: control steps of the execution with a wall contact.
+    pub wall_contact_steps: Option<usize>,
 }
 
 /// One task as the scorer needs it.
@@ -52,37 +81,72 @@ impl TaskScorer {
             domain,
             panda,
             maze: vtla_sim::antmaze::Maze::large(),
+            raw: false,
+            track: TrackParams::default(),
+            follower: FollowerParams::default(),
+            gait: GaitParams::default(),
         })
     }
 
-    /// The joint path `q_0 ..= q_64` of a Panda candidate (`rows` of 14).
-    pub fn panda_states(ego: &[f32], rows: &[f32]) -> Vec<[f64; 7]> {
-        let mut q = Vec::with_capacity(rows.len() / 14 + 1);
+    /// With `raw`, Panda candidates are scored as generated (no projection;
+    /// the paper's protocol).
+    pub fn with_raw(mut self, raw: bool) -> TaskScorer {
+        self.raw = raw;
+        self
+    }
+
+    /// The task's start `q_0` (the first 7 numbers of the ego state).
+    fn panda_start(ego: &[f32]) -> [f64; 7] {
         let mut q0 = [0.0; 7];
         for (a, b) in q0.iter_mut().zip(ego) {
             *a = *b as f64;
         }
-        q.push(q0);
-        for r in rows.chunks_exact(14) {
-            let mut qt = [0.0; 7];
-            for (a, b) in qt.iter_mut().zip(r) {
-                *a = *b as f64;
+        q0
+    }
+
+    /// The scored candidate of a raw sample `rows` (`[T * D]` values, the
+    /// model's layout) in `f64`: Panda projected from the task's start
+    /// unless `raw` (module docs), AntMaze unchanged.
+    pub fn prepare(&self, task: &ScoredTask<'_>, rows: &[f32]) -> Vec<f64> {
+        let mut out: Vec<f64> = rows.iter().map(|&v| v as f64).collect();
+        if let (Domain::Panda, Some(p), false) = (self.domain, &self.panda, self.raw) {
+            let raw: Vec<[f64; 7]> = out
+                .chunks_exact(14)
+                .map(|r| std::array::from_fn(|j| r[j]))
+                .collect();
+            let m = p.project(&Self::panda_start(task.ego), &raw);
+            for (t, r) in out.chunks_exact_mut(14).enumerate() {
+                r[..7].copy_from_slice(&m.q[t + 1]);
+                r[7..].copy_from_slice(&m.u[t]);
             }
-            q.push(qt);
         }
+        out
+    }
+
+    /// The joint path `q_0 ..= q_64` of a Panda candidate (`rows` of 14):
+    /// the task's start `q_0` (from `ego`) and the generated states.
+    pub fn panda_states(ego: &[f32], rows: &[f64]) -> Vec<[f64; 7]> {
+        let mut q = Vec::with_capacity(rows.len() / 14 + 1);
+        q.push(Self::panda_start(ego));
+        q.extend(rows.chunks_exact(14).map(|r| std::array::from_fn(|j| r[j])));
         q
     }
 
-    /// The xy path of an AntMaze candidate (`rows` of 10).
-    pub fn antmaze_path(rows: &[f32]) -> Vec<[f64; 2]> {
-        rows.chunks_exact(10)
-            .map(|r| [r[0] as f64, r[1] as f64])
+    /// The controls `u_0 .. u_63` of a Panda candidate (`rows` of 14).
+    pub fn panda_controls(rows: &[f64]) -> Vec<[f64; 7]> {
+        rows.chunks_exact(14)
+            .map(|r| std::array::from_fn(|j| r[7 + j]))
             .collect()
     }
 
+    /// The xy path of an AntMaze candidate (`rows` of 10).
+    pub fn antmaze_path(rows: &[f64]) -> Vec<[f64; 2]> {
+        rows.chunks_exact(10).map(|r| [r[0], r[1]]).collect()
+    }
+
     /// Exact robustness at t = 0 of one candidate (`rows`: its `[T * D]`
-    /// values); NaN is reported as `-inf`.
-    pub fn robustness(&self, task: &ScoredTask<'_>, rows: &[f32]) -> f64 {
+    /// values, from [`Self::prepare`]); NaN is reported as `-inf`.
+    pub fn robustness(&self, task: &ScoredTask<'_>, rows: &[f64]) -> f64 {
         let rho = match (self.domain, &self.panda) {
             (Domain::Panda, Some(p)) => {
                 p.robustness(task.formula, task.aps, &Self::panda_states(task.ego, rows))
@@ -95,77 +159,88 @@ impl TaskScorer {
         if rho.is_nan() { f64::NEG_INFINITY } else { rho }
     }
 
-    /// The strict verdict, beyond the paper, of a candidate whose formula
-    /// robustness is > 0:
-    /// - Panda: the joint path also keeps the joint position and velocity
-    ///   limits, every control is within 1 rad/s, and the swept arm clears
-    ///   the table and obstacles ([`PandaScorer::check_motion`], the check
-    ///   datagen's demonstrations pass).
-    /// - AntMaze: the candidate's 512 actions, executed open loop in the
-    ///   rapier ant from the task's start state
-    ///   ([`vtla_sim::antmaze::execute_actions`]), keep the torso upright
-    ///   and the executed path satisfies the formula.
-    ///
-    /// Open-loop execution is chaotic: measured on a stored demonstration,
-    /// rounding its f64 actions to f32 (the model's precision) moves the
-    /// executed end point by about 10 m, so this verdict is far stricter
-    /// than the paper's path score and reads as "would these actions work
-    /// unchanged", not as a tracking result.
-    pub fn strict(&self, task: &ScoredTask<'_>, rows: &[f32]) -> bool {
-        self.strict_failure(task, rows).is_none()
-    }
-
-    /// Why [`Self::strict`] fails, or `None` when it passes: Panda the
-    /// generator's motion verdict's reason ([`vtla::eval::MotionReason::key`]:
-    /// `consistency`, `control`, `joint_limit`, `collision`, ...); AntMaze `fell` (the torso
-    /// left upright), `formula` (the executed path misses the formula) or
-    /// `no_start` (the episode has no start state).
-    pub fn strict_failure(&self, task: &ScoredTask<'_>, rows: &[f32]) -> Option<&'static str> {
+    /// The strict verdict, beyond the paper, of a candidate (`rows` from
+    /// [`Self::prepare`]); evaluation asks it only of candidates whose
+    /// formula robustness is > 0:
+    /// - Panda, *executable*: the motion verdict datagen's demonstrations
+    ///   pass ([`PandaScorer::check_motion`] from the task's start `q_0`:
+    ///   start, `q_{t+1} = q_t + u_t dt`, `|u| <= 1` rad/s, joint limits,
+    ///   the swept arm's real hulls clear of the table, the obstacles and
+    ///   itself by 1 mm), with every failing check as a reason
+    ///   ([`PandaScorer::motion_reasons`]).
+    /// - AntMaze, *executed*: the candidate's xy path, anchored at the real
+    ///   start, is tracked closed loop for 512 steps by the rapier ant with
+    ///   the time-indexed tracker ([`track_path`]); it passes when the ant
+    ///   stays upright and the formula's robustness on the executed torso
+    ///   path is > 0. Wall contacts of the execution and whether the
+    ///   generated path crosses a wall cell ([`wall_crossing`]) are recorded.
+    pub fn strict(&self, task: &ScoredTask<'_>, rows: &[f64]) -> Verdict {
         match (self.domain, &self.panda) {
             (Domain::Panda, Some(p)) => {
                 let q = Self::panda_states(task.ego, rows);
-                let u: Vec<[f64; 7]> = rows
-                    .chunks_exact(14)
-                    .map(|r| std::array::from_fn(|j| r[7 + j] as f64))
+                let u = Self::panda_controls(rows);
+                let reasons: Vec<String> = p
+                    .motion_reasons(&q[0], &q, &u, &task.episode.record.objects)
+                    .iter()
+                    .map(|r| r.key().to_owned())
                     .collect();
-                // The model's rows start after q_0 = ego, so the start holds
-                // by construction; every other check is the generator's.
-                p.check_motion(&q[0], &q, &u, &task.episode.record.objects)
-                    .err()
-                    .map(|e| e.reason().key())
+                Verdict {
+                    pass: reasons.is_empty(),
+                    reasons,
+                    ..Verdict::default()
+                }
             }
-            (Domain::Antmaze, _) => {
-                let actions: Vec<[f64; 8]> = rows
-                    .chunks_exact(10)
-                    .map(|r| std::array::from_fn(|j| r[2 + j] as f64))
-                    .collect();
-                self.antmaze_failure(task, &actions)
-            }
-            (Domain::Panda, None) => Some("no_scorer"),
+            (Domain::Antmaze, _) => self.antmaze_executed(task, &Self::antmaze_path(rows)),
+            (Domain::Panda, None) => Verdict {
+                reasons: vec!["no_scorer".into()],
+                ..Verdict::default()
+            },
         }
     }
 
-    /// AntMaze: why `actions` executed open loop fail (see
-    /// [`Self::strict_failure`]), or `None`.
-    pub fn antmaze_failure(
-        &self,
-        task: &ScoredTask<'_>,
-        actions: &[[f64; 8]],
-    ) -> Option<&'static str> {
-        let Some(start) = task
+    /// AntMaze: the xy `path` executed closed loop from the episode's start
+    /// state (its first demonstration's observation 0), see [`Self::strict`].
+    pub fn antmaze_executed(&self, task: &ScoredTask<'_>, path: &[[f64; 2]]) -> Verdict {
+        let crossing = Some(wall_crossing(&self.maze, path).is_some());
+        let start = task
             .episode
             .demos
             .first()
             .and_then(|d| d.observations().ok())
-            .and_then(|o| o.first().copied())
-        else {
-            return Some("no_start");
+            .and_then(|o| o.first().copied());
+        let run = start.and_then(|s| {
+            track_path(
+                &self.maze,
+                &s,
+                path,
+                &self.track,
+                &self.follower,
+                &self.gait,
+            )
+            .ok()
+        });
+        let Some(run) = run else {
+            return Verdict {
+                pass: false,
+                reasons: vec!["no_start".into()],
+                wall_crossing: crossing,
+                wall_contact_steps: None,
+            };
         };
-        match vtla_sim::antmaze::execute_actions(&self.maze, &start, actions) {
-            Ok(run) if !run.upright() => Some("fell"),
-            Ok(run) if antmaze_robustness(task.formula, task.aps, &run.xy) > 0.0 => None,
-            Ok(_) => Some("formula"),
-            Err(_) => Some("execution"),
+        let mut reasons = Vec::new();
+        if !run.execution.upright() {
+            reasons.push("fall".to_owned());
+        }
+        let rho = antmaze_robustness(task.formula, task.aps, &run.execution.xy);
+        if rho.is_nan() || rho <= 0.0 {
+            reasons.push("executed_formula".to_owned());
+        }
+        reasons.sort();
+        Verdict {
+            pass: reasons.is_empty(),
+            reasons,
+            wall_crossing: crossing,
+            wall_contact_steps: Some(run.wall_contact_steps),
         }
     }
 

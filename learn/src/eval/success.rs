@@ -6,7 +6,12 @@
 //! `(mix(seed, record), chunk)`); Success@k uses its first `k` (nested
 //! prefixes): a task succeeds at `k` when one of its first `k` candidates has
 //! exact robustness at t = 0 > 0 under the task's formula, scored by the core
-//! scorer ([`super::TaskScorer`]). Interventions change only the model input.
+//! scorer ([`super::TaskScorer`]; Panda samples are first projected onto
+//! executable motions unless `--raw`). Interventions change only the model
+//! input. With `--strict`, the executable verdict ([`super::TaskScorer::strict`])
+//! runs on the candidates with robustness > 0 in candidate order and stops at
+//! the first pass (which decides every prefix); its time is `strict_s`, and
+//! the best candidate's failure reasons are recorded.
 //!
 //! `OUT/eval.json` holds the resolved [`EvalSpec`]; `OUT/tasks.jsonl` one
 //! [`TaskResult`] per (task, seed), appended and flushed as each finishes, so
@@ -32,7 +37,9 @@ use crate::train::{cache_spec, dataset_id};
 use crate::{Generator, mix};
 
 /// Version of the files this module writes.
-pub const EVAL_FORMAT: u32 = 1;
+/// 2: Panda candidates are projected unless `raw` ([`EvalSpec::raw`]), and
+/// the strict verdict records reasons.
+pub const EVAL_FORMAT: u32 = 2;
 
 /// The protocol's candidate budgets per domain.
 pub fn default_ks(domain: Domain) -> Vec<usize> {
@@ -81,6 +88,10 @@ pub struct EvalSpec {
     pub intervention: Intervention,
     /// Whether the strict verdict is computed.
     pub strict: bool,
+    /// Panda: candidates scored as generated, without the projection onto
+    /// executable motions (the paper's protocol; `--raw`).
+    #[serde(default)]
+    pub raw: bool,
     /// Git revision of the evaluating build (not compared on resume).
     pub git_revision: String,
 }
@@ -132,6 +143,23 @@ pub struct TaskResult {
     /// ([`super::TaskScorer::strict_failure`]) -> count.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub strict_failures: BTreeMap<String, u32>,
+    /// Candidates the strict verdict ran on (those with robustness > 0, in
+    /// candidate order, up to the first pass).
+    #[serde(default)]
+    pub strict_checked: usize,
+    /// Why the best candidate (`best_index`) fails, as keys: `formula`
+    /// (robustness not positive) and, with the strict verdict, its reasons
+    /// ([`super::Verdict::reasons`]). Empty when it passes.
+    #[serde(default)]
+    pub best_reasons: Vec<String>,
+    /// AntMaze, strict: whether the best candidate's generated path crosses
+    /// a wall cell.
+    #[serde(default)]
+    pub best_wall_crossing: Option<bool>,
+    /// AntMaze, strict: control steps with a wall contact when the best
+    /// candidate is executed.
+    #[serde(default)]
+    pub best_wall_contact_steps: Option<usize>,
     /// Best robustness over all candidates (`None` = -inf).
     pub best_robustness: Option<f64>,
     /// Index of the best candidate.
@@ -175,6 +203,8 @@ pub struct SuccessOptions {
     pub intervention: Intervention,
     /// Compute the strict verdict too.
     pub strict: bool,
+    /// Panda: score the raw samples (no projection).
+    pub raw: bool,
 }
 
 /// Progress of [`run_success`].
@@ -347,6 +377,7 @@ pub fn run_success<'r>(
         sample_batch: g.config.train.sample_batch,
         intervention: opts.intervention,
         strict: opts.strict,
+        raw: opts.raw,
         git_revision: crate::GIT_REVISION.to_owned(),
     };
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
@@ -401,7 +432,7 @@ pub fn run_success<'r>(
         .append(true)
         .open(&jsonl)
         .map_err(io(&jsonl))?;
-    let scorer = TaskScorer::new(domain)?;
+    let scorer = TaskScorer::new(domain)?.with_raw(opts.raw);
     let kmax = *ks.last().unwrap_or(&1);
     for task in &tasks {
         let todo: Vec<u64> = (opts.seeds.iter().copied())
@@ -504,11 +535,15 @@ fn evaluate_task<'r>(
     let ego_v = Vec::<f32>::try_from(&ego)?;
     let scored = ScoredTask::new(original, &ego_v);
     let t1 = Instant::now();
-    let rhos: Vec<f64> = {
+    let (cands, rhos): (Vec<Vec<f64>>, Vec<f64>) = {
         use rayon::prelude::*;
         flat.par_chunks(per)
-            .map(|c| scorer.robustness(&scored, c))
-            .collect()
+            .map(|c| {
+                let cand = scorer.prepare(&scored, c);
+                let rho = scorer.robustness(&scored, &cand);
+                (cand, rho)
+            })
+            .unzip()
     };
     let scoring_s = t1.elapsed().as_secs_f64();
     let first_success = rhos.iter().position(|&r| r > 0.0);
@@ -519,31 +554,54 @@ fn evaluate_task<'r>(
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or((0, f64::NEG_INFINITY));
     let t2 = Instant::now();
+    let mut strict_checked = 0;
     let mut strict_failures = BTreeMap::new();
+    let mut best_verdict = None;
     let (strict_success, first_strict) = if spec.strict {
-        let first = rhos
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| **r > 0.0)
-            .map(|(i, _)| i)
-            .find(
-                |&i| match scorer.strict_failure(&scored, &flat[i * per..(i + 1) * per]) {
-                    None => true,
-                    Some(cause) => {
-                        *strict_failures.entry(cause.to_owned()).or_insert(0u32) += 1;
-                        false
-                    }
-                },
-            );
+        // In candidate order, only where the formula holds, up to the first
+        // pass: the first pass decides every prefix.
+        let mut first = None;
+        for i in (0..rhos.len()).filter(|&i| rhos[i] > 0.0) {
+            let v = scorer.strict(&scored, &cands[i]);
+            strict_checked += 1;
+            let pass = v.pass;
+            for why in &v.reasons {
+                *strict_failures.entry(why.clone()).or_insert(0u32) += 1;
+            }
+            if i == best_index {
+                best_verdict = Some(v);
+            }
+            if pass {
+                first = Some(i);
+                break;
+            }
+        }
         (Some(prefix_success(first, &spec.ks)), first)
     } else {
         (None, None)
     };
     let strict_s = t2.elapsed().as_secs_f64();
-    let best_trajectory = flat[best_index * per..(best_index + 1) * per]
-        .chunks(d as usize)
-        .map(<[f32]>::to_vec)
-        .collect();
+    // The best candidate's reasons (its verdict computed here when the
+    // search above did not reach it; not counted in strict_s).
+    let mut best_reasons = Vec::new();
+    if best.is_nan() || best <= 0.0 {
+        best_reasons.push("formula".to_owned());
+    }
+    let best_verdict = match (spec.strict, best_verdict) {
+        (true, None) => cands.get(best_index).map(|c| scorer.strict(&scored, c)),
+        (_, v) => v,
+    };
+    if let Some(v) = &best_verdict {
+        best_reasons.extend(v.reasons.iter().cloned());
+    }
+    let best_trajectory = cands
+        .get(best_index)
+        .map(|c| {
+            c.chunks(d as usize)
+                .map(|r| r.iter().map(|&v| v as f32).collect())
+                .collect()
+        })
+        .unwrap_or_default();
     Ok(TaskResult {
         key: task.key.clone(),
         family: task.family,
@@ -554,6 +612,10 @@ fn evaluate_task<'r>(
         strict_failures,
         strict_success,
         first_strict,
+        strict_checked,
+        best_reasons,
+        best_wall_crossing: best_verdict.as_ref().and_then(|v| v.wall_crossing),
+        best_wall_contact_steps: best_verdict.as_ref().and_then(|v| v.wall_contact_steps),
         best_robustness: best.is_finite().then_some(best),
         best_index,
         sampling_s,

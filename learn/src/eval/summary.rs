@@ -3,8 +3,10 @@
 //!
 //! Per budget `k`: the success rate over tasks for each seed, then the mean
 //! and sample standard deviation over seeds (the paper's "mean +- std");
-//! the same per formula family, and for the strict verdict where computed.
-//! Runtime per task is split into sampling and scoring.
+//! the same per formula family, and for the strict verdict where computed
+//! (Panda *executable* Success@K, AntMaze *executed* Success@K), with the
+//! counts of the best candidates' failure reasons. Runtime per task is split
+//! into sampling, scoring and the strict verdict.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -52,6 +54,23 @@ pub struct Summary {
     pub strict: Option<BTreeMap<usize, Rate>>,
     /// Success@k per family name.
     pub per_family: BTreeMap<String, BTreeMap<usize, Rate>>,
+    /// Strict success@k per family name (when computed).
+    #[serde(default)]
+    pub per_family_strict: Option<BTreeMap<String, BTreeMap<usize, Rate>>>,
+    /// (task, seed) pairs whose best candidate fails for each reason
+    /// ([`TaskResult::best_reasons`]; a pair counts once per reason).
+    #[serde(default)]
+    pub reasons: BTreeMap<String, usize>,
+    /// AntMaze, strict: (task, seed) pairs whose best candidate's generated
+    /// path crosses a wall cell, and whose execution touched a wall.
+    #[serde(default)]
+    pub wall_crossings: Option<usize>,
+    /// See [`Summary::wall_crossings`].
+    #[serde(default)]
+    pub wall_contacts: Option<usize>,
+    /// Mean candidates per (task, seed) the strict verdict ran on.
+    #[serde(default)]
+    pub strict_checked: f64,
     /// Tasks per family.
     pub family_tasks: BTreeMap<String, usize>,
     /// Mean seconds per (task, seed) sampling the candidates.
@@ -139,6 +158,7 @@ impl Summary {
                 .collect()
         };
         let mut per_family = BTreeMap::new();
+        let mut per_family_strict = BTreeMap::new();
         let mut family_tasks = BTreeMap::new();
         let families: std::collections::BTreeSet<u32> = all.iter().map(|r| r.family).collect();
         for f in families {
@@ -150,6 +170,7 @@ impl Summary {
                 .len();
             family_tasks.insert(family_name(f).to_owned(), n);
             per_family.insert(family_name(f).to_owned(), by_k(&rs, false));
+            per_family_strict.insert(family_name(f).to_owned(), by_k(&rs, true));
         }
         let mut strict_failures = BTreeMap::new();
         for r in &all {
@@ -157,6 +178,22 @@ impl Summary {
                 *strict_failures.entry(cause.clone()).or_insert(0) += u64::from(*n);
             }
         }
+        let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+        for r in &all {
+            for why in r
+                .best_reasons
+                .iter()
+                .collect::<std::collections::BTreeSet<_>>()
+            {
+                *reasons.entry(why.clone()).or_default() += 1;
+            }
+        }
+        let count = |f: fn(&TaskResult) -> Option<bool>| {
+            let seen: Vec<bool> = all.iter().filter_map(|r| f(r)).collect();
+            (!seen.is_empty()).then(|| seen.iter().filter(|&&b| b).count())
+        };
+        let wall_crossings = count(|r| r.best_wall_crossing);
+        let wall_contacts = count(|r| r.best_wall_contact_steps.map(|n| n > 0));
         let m = |f: fn(&TaskResult) -> f64| mean(&all.iter().map(|r| f(r)).collect::<Vec<_>>());
         let (sampling_s, scoring_s, strict_s) =
             (m(|r| r.sampling_s), m(|r| r.scoring_s), m(|r| r.strict_s));
@@ -167,6 +204,11 @@ impl Summary {
             success: by_k(&all, false),
             strict: spec.strict.then(|| by_k(&all, true)),
             per_family,
+            per_family_strict: spec.strict.then_some(per_family_strict),
+            reasons,
+            wall_crossings,
+            wall_contacts,
+            strict_checked: m(|r| r.strict_checked as f64),
             family_tasks,
             sampling_s,
             scoring_s,
@@ -251,13 +293,28 @@ impl Summary {
         push(&mut md, "");
         let strict = self.strict.as_ref();
         let strict_name = match s.domain {
-            vtla::episode::Domain::Panda => "formula + limits + collision-free sweep",
-            vtla::episode::Domain::Antmaze => "formula on the executed rollout",
+            vtla::episode::Domain::Panda => {
+                "executable Success@K: formula + the motion verdict (start, q/u, |u| <= 1, limits, swept hulls 1 mm clear)"
+            }
+            vtla::episode::Domain::Antmaze => {
+                "executed Success@K: the path tracked closed loop by the ant, formula on the executed path, no fall"
+            }
         };
+        if s.domain == vtla::episode::Domain::Panda {
+            push(
+                &mut md,
+                if s.raw {
+                    "Candidates are scored raw, as generated (`--raw`, the paper's protocol)."
+                } else {
+                    "Candidates are projected onto executable motions before scoring (rate limit |u| <= 1 rad/s, joint limits, controls from the states; `--raw` scores them as generated)."
+                },
+            );
+            push(&mut md, "");
+        }
         if strict.is_some() {
             push(
                 &mut md,
-                &format!("| K | Success@K (formula, as the paper) | strict ({strict_name}) |"),
+                &format!("| K | Success@K (formula, as the paper) | {strict_name} |"),
             );
             push(&mut md, "| --- | --- | --- |");
         } else {
@@ -275,18 +332,45 @@ impl Summary {
         if let Some(kmax) = s.ks.last() {
             push(&mut md, &format!("Per family at K = {kmax}:"));
             push(&mut md, "");
-            push(&mut md, "| family | tasks | Success (%) |");
-            push(&mut md, "| --- | --- | --- |");
+            let pfs = self.per_family_strict.as_ref();
+            if pfs.is_some() {
+                push(&mut md, "| family | tasks | Success (%) | strict (%) |");
+                push(&mut md, "| --- | --- | --- | --- |");
+            } else {
+                push(&mut md, "| family | tasks | Success (%) |");
+                push(&mut md, "| --- | --- | --- |");
+            }
             for (f, by_k) in &self.per_family {
                 if let Some(r) = by_k.get(kmax) {
                     let n = self.family_tasks.get(f).copied().unwrap_or(0);
-                    push(
-                        &mut md,
-                        &format!("| {f} | {n} | {:.2} +- {:.2} |", r.mean, r.std),
-                    );
+                    let mut line = format!("| {f} | {n} | {:.2} +- {:.2} |", r.mean, r.std);
+                    if let Some(st) = pfs.and_then(|m| m.get(f)).and_then(|m| m.get(kmax)) {
+                        line.push_str(&format!(" {:.2} +- {:.2} |", st.mean, st.std));
+                    }
+                    push(&mut md, &line);
                 }
             }
             push(&mut md, "");
+            if s.strict {
+                push(
+                    &mut md,
+                    "Why the best candidate (highest robustness) of each task and seed fails, pairs counted once per reason:",
+                );
+                push(&mut md, "");
+                push(&mut md, "| reason | pairs |");
+                push(&mut md, "| --- | --- |");
+                for (why, n) in &self.reasons {
+                    push(&mut md, &format!("| {why} | {n} |"));
+                }
+                if let (Some(c), Some(w)) = (self.wall_crossings, self.wall_contacts) {
+                    push(
+                        &mut md,
+                        &format!("| (generated path crosses a wall cell) | {c} |"),
+                    );
+                    push(&mut md, &format!("| (execution touches a wall) | {w} |"));
+                }
+                push(&mut md, "");
+            }
             let (anchor, at) = match s.domain {
                 vtla::episode::Domain::Panda => (3.26, 1024),
                 vtla::episode::Domain::Antmaze => (8.14, 256),
@@ -305,7 +389,10 @@ impl Summary {
                         ", above the 5% goal"
                     },
                     if s.strict {
-                        format!(" The strict verdict adds {:.3} s.", self.strict_s)
+                        format!(
+                            " The strict verdict adds {:.3} s ({:.1} candidates checked on average).",
+                            self.strict_s, self.strict_checked
+                        )
                     } else {
                         String::new()
                     }

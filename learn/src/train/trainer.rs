@@ -390,7 +390,7 @@ pub fn train_with_cache(
     // Fresh model with training-split statistics, or the latest checkpoint.
     let train_idx = Tensor::from_slice(&train_demos);
     let norm = Normaliser::fit(
-        &cache.traj.index_select(0, &train_idx),
+        &crate::data::plan_traj(&cache.traj.index_select(0, &train_idx), cfg.data.plan),
         cfg.data.norm_scale,
         cfg.data.norm_per_step,
     );
@@ -489,7 +489,7 @@ pub fn train_with_cache(
         }
         let lr = cosine_lr(cfg.train.lr, cfg.train.lr_min, local, lens[si]);
         let rows = batch_rows(&train_demos, b, cfg.train.seed, step, &mut perm);
-        let batch = Batch::gather(cache, &generator.norm, &rows, opts.device);
+        let batch = Batch::gather_plan(cache, &generator.norm, &rows, opts.device, cfg.data.plan);
         let mut draws = Draws::new(cfg.train.seed, step);
         let x0 = draws.normal(&[b as i64, t, d], opts.device);
         let s = draws.uniform(&[b as i64], opts.device);
@@ -569,7 +569,7 @@ pub fn evaluate(
         .take(cfg.train.eval_batches as usize)
         .enumerate()
     {
-        let batch = Batch::gather(cache, &g.norm, rows, device);
+        let batch = Batch::gather_plan(cache, &g.norm, rows, device, cfg.data.plan);
         let k = rows.len() as i64;
         let mut draws = Draws::new(cfg.train.seed ^ 0x0005_eed0_f7a1, i as u64);
         let x0 = draws.normal(&[k, t, d], device);

@@ -359,3 +359,49 @@ fn the_command_line_trains_samples_and_refuses_a_foreign_run() {
     assert!(String::from_utf8_lossy(&help.stdout).contains("Train Vision-TL-Action models"));
     let _ = Tensor::zeros([1], (Kind::Float, Device::Cpu));
 }
+
+/// The controls parameterisation (`data.plan = "controls"`): a tiny run
+/// trains on the 7 control channels and its samples come back as the
+/// dataset's `[q_{t+1}, u_t]` rows with `|u| <= 1` and `q` integrating `u`
+/// from the task's `q_0` (checked here in f64 from the f32 rows); the
+/// config refuses controls without `model.traj_dim = 7`.
+#[test]
+fn a_controls_model_trains_and_samples_bounded_integrated_motions() {
+    use vtla_learn::config::Plan;
+    let data = fixture::panda();
+    let (_t, run) = fixture::run_dir();
+    let mut cfg = fixture::tiny(Domain::Panda, ModelKind::Fusion, 6);
+    cfg.data.plan = Plan::Controls;
+    assert!(cfg.validate("test").is_err(), "traj_dim 14 with controls");
+    cfg.model.traj_dim = 7;
+    cfg.validate("test").unwrap();
+    let s = train::train(&opts(data, &run, cfg.clone(), None), &mut |_| {}).unwrap();
+    assert!(s.last_flow_loss.is_finite());
+    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let ego = cache.ego.get(0);
+    let (g, _) = Generator::load(&run, Device::Cpu).unwrap();
+    assert_eq!(g.model.shape(), (64, 7));
+    let x = g.sample(&cache, 0, &ego, 8, 7, 5);
+    assert_eq!(x.size(), vec![8, 64, 14]);
+    let q0: Vec<f64> = Vec::<f32>::try_from(&ego)
+        .unwrap()
+        .iter()
+        .map(|&v| v as f64)
+        .collect();
+    let rows: Vec<f64> = Vec::<f32>::try_from(&x.flatten(0, -1))
+        .unwrap()
+        .iter()
+        .map(|&v| v as f64)
+        .collect();
+    for cand in rows.chunks(64 * 14) {
+        let mut last: Vec<f64> = q0[..7].to_vec();
+        for r in cand.chunks(14) {
+            for j in 0..7 {
+                assert!(r[7 + j].abs() <= 1.0, "u = {}", r[7 + j]);
+                let e = r[j] - last[j] - r[7 + j] * 0.05;
+                assert!(e.abs() <= 1e-6, "q/u mismatch {e}");
+            }
+            last = r[..7].to_vec();
+        }
+    }
+}
