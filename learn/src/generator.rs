@@ -177,6 +177,19 @@ impl Generator {
     /// computed whole and cut), so the first `k'` candidates of a call with
     /// `k > k'` equal those of a call with `k'` (nested prefixes), bitwise.
     pub fn sample_input(&self, one: &ConditionInput, k: i64, seed: u64, steps: i64) -> Tensor {
+        self.sample_input_with_progress(one, k, seed, steps, &mut |_| {})
+    }
+
+    /// [`Self::sample_input`], calling `progress(done)` after each chunk
+    /// (`done` of the `k` candidates sampled so far).
+    pub fn sample_input_with_progress(
+        &self,
+        one: &ConditionInput,
+        k: i64,
+        seed: u64,
+        steps: i64,
+        progress: &mut dyn FnMut(i64),
+    ) -> Tensor {
         let device = self.vs.device();
         let (t, d) = self.model.shape();
         let batch = self.config.train.sample_batch.max(1);
@@ -195,6 +208,7 @@ impl Generator {
             });
             done += n;
             chunk += 1;
+            progress(done);
         }
         Tensor::cat(&out, 0)
     }

@@ -1,12 +1,13 @@
 //! The workspace's dependency floors, read from `cargo tree`:
 //!
 //! ```text
-//! vtla (core)  <-  vtla-sim (rapier ant, renderer)  <-  vtla-datagen
-//!                                                   <-  vtla-learn (libtorch)
+//! vtla (core)  <-  vtla-sim (rapier ant, renderer)  <-  vtla-datagen  <-  vtla-plan
+//!                                                   <-  vtla-learn    <-  vtla-plan
 //! ```
 //!
 //! Only `vtla-learn` links libtorch (`torch-sys`), and it stands on the
-//! simulation crate, never on the generator. Build dependencies count, dev
+//! simulation crate, never on the generator; `vtla-plan`, the top floor,
+//! joins the two (and links libtorch through the learning crate). Build dependencies count, dev
 //! dependencies do not (the learning crate's tests make their tiny datasets
 //! with the generator).
 
@@ -69,6 +70,21 @@ fn only_the_learning_crate_links_libtorch() {
             "{package} depends on torch-sys"
         );
         assert!(!deps.contains("tch"), "{package} depends on tch");
+    }
+}
+
+#[test]
+fn the_planner_stands_on_both_and_nothing_stands_on_it() {
+    let plan = dependencies("vtla-plan");
+    assert!(
+        plan.contains("vtla-learn") && plan.contains("vtla-datagen"),
+        "{plan:?}"
+    );
+    for package in ["vtla", "vtla-sim", "vtla-datagen", "vtla-learn"] {
+        assert!(
+            !dependencies(package).contains("vtla-plan"),
+            "{package} depends on vtla-plan"
+        );
     }
 }
 

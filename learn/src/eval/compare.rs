@@ -117,7 +117,12 @@ fn per_task(
 /// `strict`): the mean of the seed-averaged task rates when every task has
 /// the same seeds, computed from counts so that it prints as the summary's
 /// mean over seeds does (9.375, not 9.3749999...).
-fn pooled_percent(results: &[TaskResult], ks: &[usize], all_ks: &[usize], strict: bool) -> Vec<f64> {
+fn pooled_percent(
+    results: &[TaskResult],
+    ks: &[usize],
+    all_ks: &[usize],
+    strict: bool,
+) -> Vec<f64> {
     ks.iter()
         .map(|k| {
             let i = all_ks.iter().position(|x| x == k);
@@ -186,7 +191,10 @@ pub fn paired(
             first,
         });
     }
-    let (pa, pb) = (pooled_percent(ra, &ks, ka, strict), pooled_percent(rb, &ks, kb, strict));
+    let (pa, pb) = (
+        pooled_percent(ra, &ks, ka, strict),
+        pooled_percent(rb, &ks, kb, strict),
+    );
     let effects = ks
         .iter()
         .enumerate()

@@ -19,7 +19,9 @@
 use vtla::episode::{Domain, Episode};
 use vtla::eval::{PandaScorer, antmaze_robustness};
 use vtla::stl::{ApTable, Formula};
-use vtla_sim::antmaze::{FollowerParams, GaitParams, TrackParams, track_path, wall_crossing};
+use vtla_sim::antmaze::{
+    Execution, FollowerParams, GaitParams, TrackParams, track_path, wall_crossing,
+};
 
 use crate::error::{LearnError, Result};
 
@@ -52,6 +54,14 @@ pub struct Verdict {
     pub wall_crossing: Option<bool>,
     /// AntMaze: control steps of the execution with a wall contact.
     pub wall_contact_steps: Option<usize>,
+    /// Panda, when it passes: the motion's smallest clearance to the table,
+    /// the obstacles and the arm itself (m, [`PandaScorer::check_motion`]).
+    pub clearance: Option<f64>,
+    /// AntMaze: the formula's robustness on the executed torso path.
+    pub executed_robustness: Option<f64>,
+    /// AntMaze: the closed-loop execution (observations, actions, torso
+    /// path) the verdict judged; `vtla-plan` keeps it as the plan.
+    pub execution: Option<Execution>,
 }
 
 /// One task as the scorer needs it.
@@ -184,9 +194,16 @@ impl TaskScorer {
                     .iter()
                     .map(|r| r.key().to_owned())
                     .collect();
+                let clearance = if reasons.is_empty() {
+                    p.check_motion(&q[0], &q, &u, &task.episode.record.objects)
+                        .ok()
+                } else {
+                    None
+                };
                 Verdict {
                     pass: reasons.is_empty(),
                     reasons,
+                    clearance,
                     ..Verdict::default()
                 }
             }
@@ -224,7 +241,7 @@ impl TaskScorer {
                 pass: false,
                 reasons: vec!["no_start".into()],
                 wall_crossing: crossing,
-                wall_contact_steps: None,
+                ..Verdict::default()
             };
         };
         let mut reasons = Vec::new();
@@ -241,14 +258,10 @@ impl TaskScorer {
             reasons,
             wall_crossing: crossing,
             wall_contact_steps: Some(run.wall_contact_steps),
+            executed_robustness: Some(rho),
+            execution: Some(run.execution),
+            ..Verdict::default()
         }
-    }
-
-    /// AntMaze: `actions` executed open loop in the rapier ant from the
-    /// episode's start state (its first demonstration's observation 0) stay
-    /// upright and satisfy the formula.
-    pub fn antmaze_executed(&self, task: &ScoredTask<'_>, actions: &[[f64; 8]]) -> bool {
-        self.antmaze_failure(task, actions).is_none()
     }
 }
 

@@ -23,7 +23,7 @@ use tch::{Device, Tensor};
 
 use super::adam::Adam;
 use super::checkpoint;
-use crate::config::{ModelKind, RunConfig};
+use crate::config::{ModelKind, Plan, RunConfig};
 use crate::data::{Batch, CacheSpec, Normaliser, TensorCache};
 use crate::error::{LearnError, Result, io};
 use crate::generator::{Draws, Generator, mix};
@@ -276,11 +276,12 @@ fn truncate_metrics(path: &Path, step: u64) -> Result<()> {
 /// range by more than its half-width (a small dataset): their normalised
 /// targets are then several times larger than any training target and the
 /// validation flow loss reads far above the training loss.
-fn warn_val_excursion(cache: &TensorCache, norm: &Normaliser, val: &[i64]) {
+fn warn_val_excursion(cache: &TensorCache, norm: &Normaliser, val: &[i64], plan: Plan) {
     if val.is_empty() {
         return;
     }
-    let ex = norm.excursion(&cache.traj.index_select(0, &Tensor::from_slice(val)));
+    let traj = cache.traj.index_select(0, &Tensor::from_slice(val));
+    let ex = norm.excursion(&crate::data::plan_traj(&traj, plan));
     if let Some((c, &x)) = ex
         .iter()
         .enumerate()
@@ -394,7 +395,7 @@ pub fn train_with_cache(
         cfg.data.norm_scale,
         cfg.data.norm_per_step,
     );
-    warn_val_excursion(cache, &norm, &val_demos);
+    warn_val_excursion(cache, &norm, &val_demos, cfg.data.plan);
     let mut generator = Generator::new(cfg.clone(), norm, opts.device);
     let mut adam = Adam::new(cfg.train.betas, cfg.train.adam_eps);
     let mut step = 0u64;

@@ -138,7 +138,7 @@ fn compare_and_summary_print_the_same_rate() {
         })
         .collect();
     let s = Summary::new(&spec(&ks, &seeds), &rs);
-    let c = eval::paired(("a", &rs, &ks), ("b", &rs, &ks)).unwrap();
+    let c = eval::paired(("a", &rs, &ks), ("b", &rs, &ks), false).unwrap();
     assert_eq!(c.effects[0].a, 9.375);
     assert_eq!(
         format!("{:.2}", c.effects[0].a),

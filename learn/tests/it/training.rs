@@ -75,7 +75,11 @@ fn successes(
 /// 2000 steps, flow loss 1.35 -> 0.10.
 const MIN_SHARE: f64 = 0.125;
 
+/// Long (2000 optimiser steps, about 19 minutes on 2 cores, more than half
+/// the suite's budget on its own): run by `tools/test-long`, not by the
+/// suite. Last run: passed in 1134 s with the share above.
 #[test]
+#[ignore = "long: 19 min on 2 cores; run by tools/test-long"]
 fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     let data = fixture::panda();
     let (_tmp, run) = fixture::run_dir();
