@@ -372,137 +372,15 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
         pb.inc(1);
     }
     pb.finish();
-    let jsonl = |tasks: &[eval::TaskGrounding]| -> Result<String> {
-        let mut lines = String::new();
-        for t in tasks {
-            lines.push_str(&serde_json::to_string(t)?);
-            lines.push('\n');
-        }
-        Ok(lines)
-    };
-    std::fs::write(a.out.join("grounding.jsonl"), jsonl(&main)?)?;
-    if base.is_some() {
-        // The baseline's per-task values, so the paired rows can be re-derived.
-        std::fs::write(a.out.join("grounding-baseline.jsonl"), jsonl(&other)?)?;
+    let summary = eval::GroundingReport {
+        run: &a.run,
+        baseline: a.baseline.as_deref(),
+        data: &a.data,
+        set: a.set.set,
+        tasks: &main,
+        baseline_tasks: base.as_ref().map(|_| other.as_slice()),
     }
-    let summary = eval::summarise(&main);
-    let paired = base.as_ref().map(|_| eval::paired_grounding(&main, &other));
-    let doc = serde_json::json!({
-        "run": a.run.display().to_string(),
-        "model": g.config.model.kind.name(),
-        "baseline": a.baseline.as_ref().map(|b| b.display().to_string()),
-        "tasks": main.len(),
-        "metrics": summary,
-        "paired_vs_baseline": paired,
-    });
-    std::fs::write(
-        a.out.join("grounding.json"),
-        serde_json::to_string_pretty(&doc)?,
-    )?;
-    // Figures of one task.
-    let shown = a
-        .show_record
-        .and_then(|r| main.iter().find(|t| t.task.key.record == r))
-        .or_else(|| main.iter().find(|t| t.nodes > 0 && t.swap.is_some()))
-        .or(main.first());
-    let mut md = format!(
-        "# Grounding audit: {model}\n\nRun `{run}`, dataset `{data}`, {n} tasks ({set}). Task means with 95% task-bootstrap intervals; p = two-sided sign-flip test of a zero mean (20,000 flips), given only where 0 is the no-effect value: the ID-swap shift here, every metric in the paired table (the effect against the baseline); dominance, top-5 hit and the other absolute metrics have chance levels above 0 and are tested against the baseline only. `layerL` = fusion layer L (the last is the one the grounding loss trains), head-averaged unless a head is named.\n\n| metric | tasks | mean | 95% interval | p (vs 0) |\n| --- | --- | --- | --- | --- |\n",
-        model = g.config.model.kind.name(),
-        run = a.run.display(),
-        data = a.data.display(),
-        n = main.len(),
-        set = a.set.set.name()
-    );
-    for m in &summary {
-        md.push_str(&format!(
-            "| {} | {} | {:.3} | [{:.3}, {:.3}] | {} |\n",
-            m.metric,
-            m.tasks,
-            m.value.mean,
-            m.value.lo,
-            m.value.hi,
-            if m.p_zero.is_nan() {
-                "-".to_owned()
-            } else {
-                format!("{:.4}", m.p_zero)
-            }
-        ));
-    }
-    if let (Some(p), Some(b)) = (&paired, &a.baseline) {
-        md.push_str(&format!(
-            "\nTask-paired differences against `{}`:\n\n| metric | tasks | difference | 95% interval | p |\n| --- | --- | --- | --- | --- |\n",
-            b.display()
-        ));
-        for m in p {
-            md.push_str(&format!(
-                "| {} | {} | {:+.3} | [{:.3}, {:.3}] | {:.4} |\n",
-                m.metric, m.tasks, m.value.mean, m.value.lo, m.value.hi, m.p_zero
-            ));
-        }
-    }
-    if let Some(t) = shown {
-        let ep = ds.record(t.task.key.record)?;
-        let rows: Vec<String> = t
-            .ap_nodes
-            .iter()
-            .map(|(n, o)| format!("node {n} (O{o})"))
-            .collect();
-        let cols: Vec<String> = t.objects.iter().map(|o| format!("O{o}")).collect();
-        let mark = |swapped: bool| -> Vec<usize> {
-            t.ap_nodes
-                .iter()
-                .map(|&(_, o)| {
-                    let o = match (swapped, t.swap) {
-                        (true, Some((x, y))) if o == x => y,
-                        (true, Some((x, y))) if o == y => x,
-                        _ => o,
-                    };
-                    t.objects.iter().position(|&c| c == o).unwrap_or(usize::MAX)
-                })
-                .collect()
-        };
-        let swap_title = t
-            .swap
-            .map(|(x, y)| format!("graph ids O{x} <-> O{y} swapped"))
-            .unwrap_or_else(|| "no swap (one object)".into());
-        vtla_learn::plot::attention_matrices(
-            &[
-                ("original graph".into(), t.matrix.clone(), mark(false)),
-                (swap_title, t.matrix_swapped.clone(), mark(true)),
-            ],
-            &rows,
-            &cols,
-            &a.out.join("attention-matrix.png"),
-        )?;
-        let images: Vec<image::RgbImage> = ep
-            .record
-            .views
-            .iter()
-            .map(|v| {
-                let img = vtla_learn::data::view_image(&ep, &v.name, &g.config.data.palette)
-                    .map_err(anyhow::Error::msg)?;
-                img.decode(ep.index())
-                    .with_context(|| format!("decoding view {} of record {}", v.name, ep.index()))
-            })
-            .collect::<Result<_>>()?;
-        let maps = eval::attention_maps(&g, &ep)?;
-        let rows: Vec<(String, Vec<Vec<f64>>)> = maps
-            .into_iter()
-            .take(6)
-            .map(|(n, o, m)| (format!("node {n} -> O{o}"), m))
-            .collect();
-        vtla_learn::plot::attention_heatmaps(
-            &images,
-            &rows,
-            g.config.model.grid as usize,
-            &a.out.join("attention-heatmap.png"),
-        )?;
-        md.push_str(&format!(
-            "\nRecord {} (formula `{}`): AP-to-object attention mass (final layer, head average) before and after the graph-only id swap, outlined cells = the object the graph names; and the attention of each AP node over both views.\n\n![matrices](attention-matrix.png)\n\n![heatmaps](attention-heatmap.png)\n",
-            t.task.key.record, ep.record.formula
-        ));
-    }
-    std::fs::write(a.out.join("report.md"), md)?;
+    .write(&a.out, &g, &ds, a.show_record)?;
     for m in summary.iter().filter(|m| !m.metric.contains(".head")) {
         eprintln!(
             "{}: {:.3} [{:.3}, {:.3}]",
@@ -514,89 +392,7 @@ fn grounding(a: &GroundingArgs) -> Result<()> {
 }
 
 fn report(out: &Path, title: &str, evals: &[PathBuf]) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut curves = Vec::new();
-    let mut bars = Vec::new();
-    let mut md = format!("# {title}\n\n");
-    let mut summaries = Vec::new();
-    for e in evals {
-        let spec = eval::read_spec(e)?;
-        let results = eval::read_results(e)?;
-        if results.is_empty() {
-            return Err(cli::Refusal::new(format!(
-                "{} has no finished task",
-                e.display()
-            )));
-        }
-        let missing = eval::missing_pairs(&spec, &results);
-        if let Some((key, seed)) = missing.first() {
-            return Err(cli::Refusal::new(format!(
-                "{} is incomplete: {} (task, seed) pairs missing, first record {} seed {seed}; \
-                 finish it by rerunning its `vtla-eval success` command",
-                e.display(),
-                missing.len(),
-                key.record
-            )));
-        }
-        let s = Summary::new(&spec, &results);
-        let label = spec.label();
-        curves.push((label.clone(), s.curve()));
-        let kmax = spec.ks.last().copied().unwrap_or(1);
-        bars.push((
-            label,
-            s.per_family
-                .iter()
-                .filter_map(|(f, by_k)| by_k.get(&kmax).map(|r| (f.clone(), r.mean)))
-                .collect::<Vec<_>>(),
-        ));
-        summaries.push((e.clone(), s));
-    }
-    vtla_learn::plot::success_curves(&curves, title, &out.join("success.png"))?;
-    vtla_learn::plot::family_bars(
-        &bars,
-        &format!("{title}: per family at max K"),
-        &out.join("families.png"),
-    )?;
-    md.push_str("Success@K (%), mean +- sample std over seeds:\n\n| K |");
-    for (_, s) in &summaries {
-        md.push_str(&format!(" {} [{}] |", s.spec.label(), s.spec.model));
-    }
-    md.push_str("\n| --- |");
-    for _ in &summaries {
-        md.push_str(" --- |");
-    }
-    md.push('\n');
-    let ks: Vec<usize> = summaries[0].1.spec.ks.clone();
-    for k in &ks {
-        md.push_str(&format!("| {k} |"));
-        for (_, s) in &summaries {
-            match s.success.get(k) {
-                Some(r) => md.push_str(&format!(" {:.2} +- {:.2} |", r.mean, r.std)),
-                None => md.push_str(" - |"),
-            }
-        }
-        md.push('\n');
-    }
-    md.push_str("\n![Success@K](success.png)\n\n![per family](families.png)\n");
-    for other in evals.iter().skip(1) {
-        let c = eval::compare(&evals[0], other, false)?;
-        md.push_str(&format!(
-            "\n## {} vs {}\n\n{}",
-            evals[0].display(),
-            other.display(),
-            c.markdown()
-        ));
-    }
-    for (e, s) in &summaries {
-        md.push_str(&format!(
-            "\n`{}`: {:.2} s sampling + {:.3} s scoring per task and seed (scoring {:.2}% of the runtime).\n",
-            e.display(),
-            s.sampling_s,
-            s.scoring_s,
-            100.0 * s.scoring_share
-        ));
-    }
-    std::fs::write(out.join("report.md"), md)?;
+    eval::RunsReport::load(title, evals)?.write(out)?;
     eprintln!("wrote {}", out.join("report.md").display());
     Ok(())
 }

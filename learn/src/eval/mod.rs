@@ -10,11 +10,15 @@
 //!
 //! Principal types: [`TaskSet`], [`TaskKey`], [`Intervention`],
 //! [`SuccessOptions`] / [`run_success`], [`TaskResult`], [`Summary`],
-//! [`Comparison`], [`TaskGrounding`]; statistics in [`stats`].
+//! [`Comparison`], [`TaskGrounding`]; the reports [`Summary`] (one
+//! evaluation), [`RunsReport`] (several side by side) and
+//! [`GroundingReport`]; statistics in [`stats`].
 
 mod compare;
 mod grounding_audit;
+mod grounding_report;
 pub mod intervention;
+mod report;
 mod scorer;
 pub mod stats;
 mod success;
@@ -26,7 +30,9 @@ pub use grounding_audit::{
     AuditLayout, HeadMetrics, LayerMetrics, MetricSummary, NodeMaps, TaskGrounding, attention_maps,
     audit_task, head_metrics, headline, js_divergence, paired as paired_grounding, summarise,
 };
+pub use grounding_report::GroundingReport;
 pub use intervention::{Intervention, ViewRenderer};
+pub use report::{ReportEntry, RunsReport};
 pub use scorer::{ScoredTask, TaskScorer, Verdict};
 pub use success::{
     DEFAULT_SEEDS, EVAL_FORMAT, EvalSpec, Progress, SuccessOptions, TaskResult, default_ks,
