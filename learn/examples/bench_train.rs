@@ -27,7 +27,7 @@ use rand::{Rng, SeedableRng};
 use serde_json::json;
 use tch::{Device, Kind, Tensor};
 use vtla::episode::Domain;
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::config::{ModelKind, Preset, RunConfig};
 use vtla_learn::data::Normaliser;
 use vtla_learn::model::ConditionInput;
@@ -263,7 +263,7 @@ fn main() -> Result<()> {
         max: Tensor::ones([1, d], (Kind::Float, Device::Cpu)),
         scale: cfg.data.norm_scale,
     };
-    let generator = Generator::new(cfg.clone(), norm, Device::Cpu);
+    let generator = Policy::new(cfg.clone(), norm, Device::Cpu);
     let batch = synth_batch(&cfg, cli.batch, cli.nodes, cli.seed);
     let vars: Vec<(String, Tensor)> = generator.vars().into_iter().collect();
     let n_params: i64 = vars.iter().map(|(_, v)| v.numel() as i64).sum();
@@ -366,7 +366,7 @@ fn main() -> Result<()> {
     }
     let rss_train = peak_rss_mib();
 
-    // Sampling: K candidates of condition 0 in chunks, as Generator::sample.
+    // Sampling: K candidates of condition 0 in chunks, as Policy::sample.
     let mut sample_ms = None;
     if cli.k > 0 {
         let (t, dim) = model.shape();

@@ -2,15 +2,15 @@
 //! sampling, on libtorch (through `tch`).
 //!
 //! Data flow: datagen episodes (`vtla::episode::Dataset`) are decoded once
-//! into a [`data::TensorCache`]; [`train::train`] fits a
+//! into a [`data::EpisodeTensors`]; [`train::train`] fits a
 //! [`model::FlowModel`] (configured by [`config::RunConfig`]) and writes
 //! checkpoints (safetensors + JSON config header) into a run directory;
-//! [`Generator`] loads a checkpoint and samples candidate trajectories;
+//! [`Policy`] loads a checkpoint and samples candidate trajectories;
 //! [`eval`] runs the Success@K protocol, interventions and the grounding
 //! audit on them (`vtla-eval`).
 //!
 //! Principal types: [`config::RunConfig`], [`model::FlowModel`],
-//! [`data::TensorCache`], [`Generator`], [`train::TrainOptions`].
+//! [`data::EpisodeTensors`], [`Policy`], [`train::TrainOptions`].
 //!
 //! Only this crate links libtorch: the core library and `vtla-datagen`
 //! build without it.
@@ -21,15 +21,15 @@ pub mod data;
 mod device;
 mod error;
 pub mod eval;
-mod generator;
 pub mod model;
 pub mod plot;
+mod policy;
 pub mod tensor_io;
 pub mod train;
 
 pub use device::{CudaState, DeviceChoice, DeviceError, cuda_state};
 pub use error::{LearnError, Result};
-pub use generator::{Draws, Generator, integrate_controls, mix, with_torch_seed};
+pub use policy::{Draws, Policy, integrate_controls, mix, with_torch_seed};
 
 /// Git revision this crate was built from (`unknown` outside a checkout).
 pub const GIT_REVISION: &str = env!("VTLA_GIT_REVISION");

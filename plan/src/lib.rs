@@ -1,6 +1,6 @@
 //! Planning in a user's own scene (`vtla-plan`): a checked scene file
 //! ([`vtla_datagen::scene_file::Scene`]) and a trained run
-//! ([`vtla_learn::Generator`]) in, the best verified, executable plans out.
+//! ([`vtla_learn::Policy`]) in, the best verified, executable plans out.
 //!
 //! This crate is the top floor of the workspace: it joins the learning crate
 //! (the model, the scorer, the strict verdict) with the generator's scene
@@ -12,7 +12,7 @@
 //!    and image size) and read back, so the model sees exactly what a
 //!    datagen record of this scene would show it (views, graph, tokens,
 //!    start state);
-//! 2. `sample`: `K` candidates ([`vtla_learn::Generator::sample_input`],
+//! 2. `sample`: `K` candidates ([`vtla_learn::Policy::sample_input`],
 //!    nested prefixes, one seed);
 //! 3. `score`: each made executable by the scorer
 //!    ([`vtla_learn::eval::TaskScorer::prepare`]: Panda projected onto the

@@ -8,7 +8,7 @@ use vtla::episode::format::{DatasetIndex, FORMAT_VERSION, IndexEntry};
 use vtla::episode::{Domain, INDEX_FILE};
 use vtla_datagen::scene_file::{Scene, SceneDemos, USER_FAMILY_CODE, write_scene_episode};
 
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::eval::TaskScorer;
 
 use crate::error::{PlanError, Result};
@@ -190,7 +190,7 @@ fn demos(scene: &Scene, ego: &[f32], plans: &[&Candidate]) -> SceneDemos {
 /// whole under a temporary name and published without replacing any.
 pub fn write_outputs(
     dir: &Path,
-    g: &Generator,
+    g: &Policy,
     scene: &Scene,
     planned: &Planned,
     kept: &[usize],

@@ -9,7 +9,7 @@ use serde::Serialize;
 use vtla::episode::{Episode, EpisodeReader};
 use vtla::palette::Palette;
 use vtla_datagen::scene_file::{Scene, SceneDemos, write_scene_episode};
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::eval::{Intervention, ScoredTask, TaskScorer, Verdict, model_input};
 
 use crate::error::{PlanError, Result};
@@ -138,7 +138,7 @@ impl Planned {
 }
 
 /// The palette a run's images are in.
-pub fn run_palette(g: &Generator) -> Result<Palette> {
+pub fn run_palette(g: &Policy) -> Result<Palette> {
     match g.config.data.palette.as_str() {
         "unique" => Ok(Palette::Unique),
         "legacy" => Ok(Palette::Legacy),
@@ -151,7 +151,7 @@ pub fn run_palette(g: &Generator) -> Result<Palette> {
 
 /// Renders the scene for the model: written by the dataset's episode
 /// writer into `scratch` (a fresh directory) and read back.
-fn scene_episode(g: &Generator, scene: &Scene, seed: u64, scratch: &Path) -> Result<Episode> {
+fn scene_episode(g: &Policy, scene: &Scene, seed: u64, scratch: &Path) -> Result<Episode> {
     let path = scratch.join("scene.mcap");
     write_scene_episode(
         &path,
@@ -168,7 +168,7 @@ fn scene_episode(g: &Generator, scene: &Scene, seed: u64, scratch: &Path) -> Res
 /// `progress(done, k)` is called after each sampling chunk; `scratch` is a
 /// directory for the scene's episode file (not an output).
 pub fn plan(
-    g: &Generator,
+    g: &Policy,
     scene: &Scene,
     opts: &PlanOptions,
     scratch: &Path,

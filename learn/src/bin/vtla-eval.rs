@@ -12,7 +12,7 @@ use vtla::episode::Dataset;
 use vtla::eval::RobustnessArgs;
 use vtla_learn::cli::{self, Progress as Bar};
 use vtla_learn::eval::{self, Intervention, Progress, SetSizes, SuccessOptions, Summary, TaskSet};
-use vtla_learn::{DeviceChoice, Generator};
+use vtla_learn::{DeviceChoice, Policy};
 
 /// Evaluate trained Vision-TL-Action runs and score trajectories against STL tasks.
 ///
@@ -350,11 +350,11 @@ fn compare(a: &Path, b: &Path, strict: bool, out: Option<&Path>) -> Result<()> {
 fn grounding(a: &GroundingArgs) -> Result<()> {
     let device = cli::resolve_device(a.device)?;
     let (g, _) =
-        Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
+        Policy::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
     let base = a
         .baseline
         .as_ref()
-        .map(|b| Generator::load(b, device).with_context(|| format!("loading {}", b.display())))
+        .map(|b| Policy::load(b, device).with_context(|| format!("loading {}", b.display())))
         .transpose()?;
     let ds =
         Dataset::open(&a.data).with_context(|| format!("opening dataset {}", a.data.display()))?;

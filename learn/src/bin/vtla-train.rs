@@ -9,9 +9,9 @@ use clap::{Args, Parser, Subcommand};
 use vtla::episode::Dataset;
 use vtla_learn::cli::{self, Progress};
 use vtla_learn::config::{ModelKind, Preset, RunConfig};
-use vtla_learn::data::TensorCache;
+use vtla_learn::data::EpisodeTensors;
 use vtla_learn::train::{self, Event, TrainOptions, cache_spec};
-use vtla_learn::{DeviceChoice, Generator};
+use vtla_learn::{DeviceChoice, Policy};
 
 /// Train Vision-TL-Action models and their baselines from datagen episodes.
 ///
@@ -304,8 +304,8 @@ fn paper_on_cpu_warning(secs_per_step: f64, steps_left: u64) -> String {
 fn sample(a: &SampleArgs) -> Result<()> {
     let device = cli::resolve_device(a.device)?;
     let (g, _) =
-        Generator::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
-    let cache = TensorCache::open(&a.data, &cache_spec(&g.config), &|_, _| {})
+        Policy::load(&a.run, device).with_context(|| format!("loading {}", a.run.display()))?;
+    let cache = EpisodeTensors::open(&a.data, &cache_spec(&g.config), &|_, _| {})
         .with_context(|| format!("reading {}", a.data.display()))?;
     let row = cache.row_of(a.record).with_context(|| {
         format!(

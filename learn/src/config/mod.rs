@@ -171,7 +171,7 @@ pub enum Plan {
     /// Panda only: the 7 controls `u_t` (`model.traj_dim = 7`), bounded by
     /// construction (clamped to `|u| <= 1` rad/s after denormalisation) and
     /// integrated from `q_0` (`q_{t+1} = q_t + u_t dt`) by the sampler
-    /// ([`crate::Generator::sample_input`] returns the 14-channel rows). The
+    /// ([`crate::Policy::sample_input`] returns the 14-channel rows). The
     /// flow-matching loss is on the normalised controls themselves, which the
     /// integration maps one to one onto the states, so the loss needs no
     /// integration.

@@ -1,9 +1,9 @@
 //! [`Batch`]: model inputs for a set of demonstrations, gathered from a
-//! [`TensorCache`] and moved to the model's device.
+//! [`EpisodeTensors`] and moved to the model's device.
 
 use tch::{Device, Kind, Tensor};
 
-use super::cache::TensorCache;
+use super::cache::EpisodeTensors;
 use super::normaliser::Normaliser;
 use crate::config::Plan;
 use crate::model::ConditionInput;
@@ -21,7 +21,7 @@ pub struct Batch {
 
 /// The condition inputs of record rows `rows` with ego states `ego` `[B, e]`.
 pub fn condition_input(
-    cache: &TensorCache,
+    cache: &EpisodeTensors,
     rows: &Tensor,
     ego: &Tensor,
     device: Device,
@@ -39,7 +39,7 @@ pub fn condition_input(
 
 /// Grounding targets of record rows `rows`: `[B, N, L]`, row `i` of sample
 /// `b` = the token set of the node's object (zeros for nodes without one).
-pub fn grounding_targets(cache: &TensorCache, rows: &Tensor, device: Device) -> Tensor {
+pub fn grounding_targets(cache: &EpisodeTensors, rows: &Tensor, device: Device) -> Tensor {
     let obj = cache.node_object.index_select(0, rows).to_device(device); // [B, N]
     let tokens = cache.object_tokens.index_select(0, rows).to_device(device); // [B, W, L]
     let l = tokens.size()[2];
@@ -52,14 +52,19 @@ pub fn grounding_targets(cache: &TensorCache, rows: &Tensor, device: Device) -> 
 
 impl Batch {
     /// The batch of demonstration rows `demos`.
-    pub fn gather(cache: &TensorCache, norm: &Normaliser, demos: &[i64], device: Device) -> Batch {
+    pub fn gather(
+        cache: &EpisodeTensors,
+        norm: &Normaliser,
+        demos: &[i64],
+        device: Device,
+    ) -> Batch {
         Self::gather_plan(cache, norm, demos, device, Plan::States)
     }
 
     /// [`Self::gather`] with the trajectory channels the model generates
     /// under `plan` ([`plan_traj`]).
     pub fn gather_plan(
-        cache: &TensorCache,
+        cache: &EpisodeTensors,
         norm: &Normaliser,
         demos: &[i64],
         device: Device,

@@ -1,4 +1,6 @@
-//! [`TensorCache`]: a dataset's episodes decoded once into dense tensors.
+//! [`EpisodeTensors`]: a dataset's episodes decoded once into dense tensors
+//! (named for what it holds; it was `TensorCache`, the mechanism: it is
+//! cached on disk, below).
 //!
 //! Built in parallel from [`vtla::episode::Dataset`] (each file opened once,
 //! lock-free random access), then kept in memory and, when the dataset
@@ -49,7 +51,7 @@ const CACHE_VERSION: u32 = 1;
 
 /// Decoded tensors of one dataset (CPU).
 #[derive(Debug)]
-pub struct TensorCache {
+pub struct EpisodeTensors {
     /// The spec it was built for.
     pub spec: CacheSpec,
     /// Record index per row.
@@ -205,7 +207,7 @@ pub fn view_images(ep: &Episode, palette: &str, size: u32) -> std::result::Resul
     Ok(out)
 }
 
-impl TensorCache {
+impl EpisodeTensors {
     /// Where the cache of `spec` lives for the dataset in `dir`.
     pub fn path(dir: &Path, spec: &CacheSpec) -> Result<PathBuf> {
         let index = dir.join(vtla::episode::INDEX_FILE);
@@ -235,7 +237,7 @@ impl TensorCache {
         dir: &Path,
         spec: &CacheSpec,
         progress: &(dyn Fn(usize, usize) + Sync),
-    ) -> Result<TensorCache> {
+    ) -> Result<EpisodeTensors> {
         let path = Self::path(dir, spec)?;
         if path.exists() {
             return Self::load(&path, spec.clone());
@@ -261,7 +263,7 @@ impl TensorCache {
         dir: &Path,
         spec: &CacheSpec,
         progress: &(dyn Fn(usize, usize) + Sync),
-    ) -> Result<TensorCache> {
+    ) -> Result<EpisodeTensors> {
         let ds = Dataset::open(dir)?;
         if ds.index().domain != spec.domain {
             return Err(bad(
@@ -290,7 +292,7 @@ impl TensorCache {
     }
 
     /// Decodes episodes already read (in their order).
-    pub fn from_episodes(episodes: Vec<Episode>, spec: &CacheSpec) -> Result<TensorCache> {
+    pub fn from_episodes(episodes: Vec<Episode>, spec: &CacheSpec) -> Result<EpisodeTensors> {
         let origin = Path::new("<episodes>");
         if episodes.is_empty() {
             return Err(bad(origin, "no episode".into()));
@@ -330,7 +332,7 @@ impl TensorCache {
         tensor_io::write(path, &t, &m)
     }
 
-    fn load(path: &Path, spec: CacheSpec) -> Result<TensorCache> {
+    fn load(path: &Path, spec: CacheSpec) -> Result<EpisodeTensors> {
         let (mut t, m) = tensor_io::read(path)?;
         let ck = |reason: String| LearnError::Checkpoint {
             path: path.to_owned(),
@@ -349,7 +351,7 @@ impl TensorCache {
                 .ok_or_else(|| format!("missing header field {key}"))?;
             serde_json::from_str(v).map_err(|e| format!("header field {key}: {e}"))
         }
-        Ok(TensorCache {
+        Ok(EpisodeTensors {
             spec,
             features: take("features")?,
             oracle: take("oracle")?,
@@ -440,7 +442,7 @@ fn decode(ep: &Episode, spec: &CacheSpec) -> std::result::Result<Decoded, String
     })
 }
 
-fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Result<TensorCache> {
+fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Result<EpisodeTensors> {
     let r = decoded.len();
     let n = decoded
         .iter()
@@ -514,7 +516,7 @@ fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Resu
             format!("demonstration arrays do not have the domain's shape [{t}, {dd}] / [{e}]"),
         ));
     }
-    Ok(TensorCache {
+    Ok(EpisodeTensors {
         spec: spec.clone(),
         records,
         formula_ids,

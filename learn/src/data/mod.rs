@@ -1,12 +1,12 @@
 //! Training data: datagen episodes decoded once into tensors.
 //!
 //! Principal types:
-//! - [`TensorCache`] ([`CacheSpec`]): every record's graph, images, token
+//! - [`EpisodeTensors`] ([`CacheSpec`]): every record's graph, images, token
 //!   sets and demonstrations as dense CPU tensors, cached beside the dataset.
 //! - [`Normaliser`]: min-max scaling of trajectories to `[-s, s]`.
 //! - [`Batch`]: the model inputs of a set of demonstrations on a device.
 //!
-//! Data flow: `Dataset` (vtla::episode) -> [`TensorCache`] -> [`Batch`] ->
+//! Data flow: `Dataset` (vtla::episode) -> [`EpisodeTensors`] -> [`Batch`] ->
 //! `crate::model`.
 
 mod batch;
@@ -14,5 +14,5 @@ mod cache;
 mod normaliser;
 
 pub use batch::{Batch, condition_input, grounding_targets, plan_traj};
-pub use cache::{CacheSpec, DemoArrays, TensorCache, demo_arrays, view_image, view_images};
+pub use cache::{CacheSpec, DemoArrays, EpisodeTensors, demo_arrays, view_image, view_images};
 pub use normaliser::Normaliser;

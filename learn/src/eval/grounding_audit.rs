@@ -31,8 +31,8 @@ use vtla::episode::{Domain, Episode};
 
 use super::intervention::{self, Intervention};
 use super::task_set::Task;
-use crate::Generator;
-use crate::data::{TensorCache, condition_input};
+use crate::Policy;
+use crate::data::{EpisodeTensors, condition_input};
 use crate::error::{LearnError, Result};
 
 /// The node-averaged metrics of one attention (one layer and head, or the
@@ -119,9 +119,9 @@ fn to_3d(t: &Tensor) -> Result<Vec<Vec<Vec<f64>>>> {
         .collect())
 }
 
-fn forward(g: &Generator, ep: Episode) -> Result<Forward> {
+fn forward(g: &Policy, ep: Episode) -> Result<Forward> {
     let spec = crate::train::cache_spec(&g.config);
-    let cache = TensorCache::from_episodes(vec![ep], &spec)?;
+    let cache = EpisodeTensors::from_episodes(vec![ep], &spec)?;
     let device = g.vs.device();
     let ego = cache.ego.get(0).reshape([1, -1]);
     let input = condition_input(&cache, &Tensor::from_slice(&[0i64]), &ego, device);
@@ -351,7 +351,7 @@ pub fn head_metrics(
 }
 
 /// Audits one task with the model of `g`.
-pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGrounding> {
+pub fn audit_task(g: &Policy, ep: &Episode, task: &Task) -> Result<TaskGrounding> {
     let grid = g.config.model.grid as usize;
     let sizes: Vec<(u32, u32)> = ep
         .record
@@ -490,7 +490,7 @@ pub fn audit_task(g: &Generator, ep: &Episode, task: &Task) -> Result<TaskGround
 
 /// Final-layer head-averaged attention of `ep` reshaped per view,
 /// `[AP node][view][grid * grid]`, for heatmaps.
-pub fn attention_maps(g: &Generator, ep: &Episode) -> Result<NodeMaps> {
+pub fn attention_maps(g: &Policy, ep: &Episode) -> Result<NodeMaps> {
     let f = forward(g, ep.clone())?;
     let grid = g.config.model.grid as usize;
     let last = f.attention.len() - 1;

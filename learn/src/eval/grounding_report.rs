@@ -11,7 +11,7 @@ use vtla::episode::Dataset;
 
 use super::grounding_audit::{MetricSummary, TaskGrounding, attention_maps, paired, summarise};
 use super::task_set::TaskSet;
-use crate::Generator;
+use crate::Policy;
 use crate::error::{LearnError, Result};
 
 /// The audited tasks of one run (and its baseline) and where they came from.
@@ -52,7 +52,7 @@ impl GroundingReport<'_> {
     pub fn write(
         &self,
         out: &Path,
-        g: &Generator,
+        g: &Policy,
         ds: &Dataset,
         show_record: Option<u64>,
     ) -> Result<Vec<MetricSummary>> {

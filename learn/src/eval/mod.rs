@@ -2,7 +2,7 @@
 //!
 //! Data flow: a dataset's index -> [`TaskSet`] selection ([`select`]) ->
 //! per task and seed, the episode (possibly changed by an [`Intervention`])
-//! -> a trained [`crate::Generator`] samples `max K` candidates -> the core
+//! -> a trained [`crate::Policy`] samples `max K` candidates -> the core
 //! scorers ([`TaskScorer`]) -> [`TaskResult`] lines in `OUT/tasks.jsonl` ->
 //! [`Summary`] (`summary.json`, `report.md`, figures) and paired
 //! [`compare`]isons; [`audit_task`] measures the grounding of the

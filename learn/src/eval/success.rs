@@ -2,7 +2,7 @@
 //! (docs/reference.md section 6), written to an output directory that resumes.
 //!
 //! Per task and sampling seed the model draws one candidate sequence of
-//! `max K` ([`crate::Generator::sample_input`], noise keyed by
+//! `max K` ([`crate::Policy::sample_input`], noise keyed by
 //! `(mix(seed, record), chunk)`); Success@k uses its first `k` (nested
 //! prefixes): a task succeeds at `k` when one of its first `k` candidates has
 //! exact robustness at t = 0 > 0 under the task's formula, scored by the core
@@ -31,10 +31,10 @@ use vtla::episode::{Dataset, Domain};
 use super::intervention::{self, Intervention, ViewRenderer};
 use super::scorer::{ScoredTask, TaskScorer};
 use super::task_set::{self, SetSizes, Task, TaskKey, TaskSet};
-use crate::data::{TensorCache, condition_input};
+use crate::data::{EpisodeTensors, condition_input};
 use crate::error::{LearnError, Result, io};
 use crate::train::{cache_spec, dataset_id};
-use crate::{Generator, mix};
+use crate::{Policy, mix};
 
 /// Version of the files this module writes.
 /// 2: Panda candidates are projected unless `raw` ([`EvalSpec::raw`]), and
@@ -326,7 +326,7 @@ pub fn run_success<'r>(
     mut renderer: Option<&mut (dyn ViewRenderer + 'r)>,
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<(EvalSpec, Vec<TaskResult>)> {
-    let (mut g, ck) = Generator::load(&opts.run, opts.device)?;
+    let (mut g, ck) = Policy::load(&opts.run, opts.device)?;
     if let Some(b) = opts.sample_batch {
         if b < 1 {
             return Err(bad_arg(format!("--sample-batch {b}: must be >= 1")));
@@ -470,7 +470,7 @@ pub fn run_success<'r>(
 /// `seed` keys its permutations): the one-row condition on the model's
 /// device, the initial ego state (CPU, `[e]`) and what the intervention did.
 pub fn model_input<'r>(
-    g: &Generator,
+    g: &Policy,
     ep: &vtla::episode::Episode,
     iv: Intervention,
     seed: u64,
@@ -485,7 +485,7 @@ pub fn model_input<'r>(
                 reason: e.to_string(),
             }
         })?;
-    let cache = TensorCache::from_episodes(vec![ep], &cspec)?;
+    let cache = EpisodeTensors::from_episodes(vec![ep], &cspec)?;
     let ego = cache.ego.get(0);
     let device = g.vs.device();
     let mut input = condition_input(
@@ -509,7 +509,7 @@ pub fn model_input<'r>(
 /// One (task, seed) of the stored episode `original`: intervene, sample, score.
 #[allow(clippy::too_many_arguments)]
 fn evaluate_task<'r>(
-    g: &Generator,
+    g: &Policy,
     original: &vtla::episode::Episode,
     scorer: &TaskScorer,
     task: &Task,

@@ -1,5 +1,5 @@
 //! Training: [`train`] runs the stages of a [`crate::config::RunConfig`]
-//! over a [`crate::data::TensorCache`], with [`Adam`] and atomic
+//! over a [`crate::data::EpisodeTensors`], with [`Adam`] and atomic
 //! [`checkpoint`]s in the run directory, and resumes where it stopped.
 
 mod adam;

@@ -24,10 +24,10 @@ use tch::{Device, Tensor};
 use super::adam::Adam;
 use super::checkpoint;
 use crate::config::{ModelKind, Plan, RunConfig};
-use crate::data::{Batch, CacheSpec, Normaliser, TensorCache};
+use crate::data::{Batch, CacheSpec, EpisodeTensors, Normaliser};
 use crate::error::{LearnError, Result, io};
-use crate::generator::{Draws, Generator, mix};
 use crate::model::{TemporalUnet, hit_at_k};
+use crate::policy::{Draws, Policy, mix};
 
 /// What `vtla-train` was asked to do.
 #[derive(Clone, Debug)]
@@ -276,7 +276,7 @@ fn truncate_metrics(path: &Path, step: u64) -> Result<()> {
 /// range by more than its half-width (a small dataset): their normalised
 /// targets are then several times larger than any training target and the
 /// validation flow loss reads far above the training loss.
-fn warn_val_excursion(cache: &TensorCache, norm: &Normaliser, val: &[i64], plan: Plan) {
+fn warn_val_excursion(cache: &EpisodeTensors, norm: &Normaliser, val: &[i64], plan: Plan) {
     if val.is_empty() {
         return;
     }
@@ -348,7 +348,7 @@ pub fn train(
                 f(Event::Decoding(d, t));
             }
         };
-        TensorCache::open(&opts.data, &cache_spec(cfg), &progress)?
+        EpisodeTensors::open(&opts.data, &cache_spec(cfg), &progress)?
     };
     train_with_cache(opts, &cache, on_event)
 }
@@ -356,7 +356,7 @@ pub fn train(
 /// [`train`] on a cache already in memory (built from `opts.data`).
 pub fn train_with_cache(
     opts: &TrainOptions,
-    cache: &TensorCache,
+    cache: &EpisodeTensors,
     on_event: &mut (dyn FnMut(Event<'_>) + Send),
 ) -> Result<TrainSummary> {
     let cfg = &opts.config;
@@ -396,7 +396,7 @@ pub fn train_with_cache(
         cfg.data.norm_per_step,
     );
     warn_val_excursion(cache, &norm, &val_demos, cfg.data.plan);
-    let mut generator = Generator::new(cfg.clone(), norm, opts.device);
+    let mut generator = Policy::new(cfg.clone(), norm, opts.device);
     let mut adam = Adam::new(cfg.train.betas, cfg.train.adam_eps);
     let mut step = 0u64;
     let mut resumed = None;
@@ -458,19 +458,18 @@ pub fn train_with_cache(
             ck.display().to_string()
         }
     };
-    let save =
-        |step: u64, stage: &str, g: &Generator, adam: &Adam, last: &Path| -> Result<PathBuf> {
-            if !all_finite(&g.vars()) {
-                return Err(LearnError::NonFiniteWeights {
-                    step,
-                    stage: stage.to_owned(),
-                    checkpoint: good(last),
-                });
-            }
-            let path = ck_dir.join(checkpoint::file_name(step));
-            checkpoint::save(&path, cfg, step, &id, &g.vars(), adam, &g.norm.to_tensor())?;
-            Ok(path)
-        };
+    let save = |step: u64, stage: &str, g: &Policy, adam: &Adam, last: &Path| -> Result<PathBuf> {
+        if !all_finite(&g.vars()) {
+            return Err(LearnError::NonFiniteWeights {
+                step,
+                stage: stage.to_owned(),
+                checkpoint: good(last),
+            });
+        }
+        let path = ck_dir.join(checkpoint::file_name(step));
+        checkpoint::save(&path, cfg, step, &id, &g.vars(), adam, &g.norm.to_tensor())?;
+        Ok(path)
+    };
     while step < stop {
         // Stage of this step.
         let (mut si, mut local) = (0usize, step);
@@ -553,8 +552,8 @@ pub fn train_with_cache(
 
 /// Validation flow loss and hit@5 with fixed batches and noise.
 pub fn evaluate(
-    g: &Generator,
-    cache: &TensorCache,
+    g: &Policy,
+    cache: &EpisodeTensors,
     val: &[i64],
     step: u64,
     device: Device,

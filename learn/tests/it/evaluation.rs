@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use tch::{Device, Tensor};
 use vtla::episode::{Dataset, Domain};
 use vtla::eval::PandaScorer;
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::config::ModelKind;
 use vtla_learn::eval::{
     self, CompareError, EvalSpec, Intervention, SetSizes, Summary, TaskKey, TaskResult, TaskSet,
@@ -350,7 +350,7 @@ fn f32s(t: &Tensor) -> Vec<f32> {
 
 #[test]
 fn interventions_change_exactly_the_inputs_they_name() {
-    let (g, _) = Generator::load(&run_path(), Device::Cpu).unwrap();
+    let (g, _) = Policy::load(&run_path(), Device::Cpu).unwrap();
     let ds = Dataset::open(fixture::panda()).unwrap();
     // A record whose graph references two objects.
     let ep = (0..ds.len())

@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 
 use tch::Device;
 use vtla::episode::Domain;
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::config::ModelKind;
 use vtla_learn::train::{self, checkpoint};
 
@@ -15,7 +15,7 @@ use crate::fixture;
 use crate::fixture::train_opts as opts;
 
 fn weights(run: &Path) -> Vec<(String, Vec<u32>)> {
-    let (g, _) = Generator::load(run, Device::Cpu).unwrap();
+    let (g, _) = Policy::load(run, Device::Cpu).unwrap();
     g.vars()
         .into_iter()
         .map(|(k, v)| {

@@ -6,7 +6,7 @@ use tch::nn;
 use tch::{Device, Kind, Tensor};
 use vtla::episode::{Dataset, Domain};
 use vtla_learn::config::{ModelKind, RunConfig};
-use vtla_learn::data::{Batch, Normaliser, TensorCache};
+use vtla_learn::data::{Batch, EpisodeTensors, Normaliser};
 use vtla_learn::model::{
     ConditionInput, Conditioner, Fusion, GraphEncoder, MultiHeadAttention, TemporalUnet,
     VisualEncoder, grounding_loss, hit_at_k, normalised_adjacency,
@@ -248,7 +248,7 @@ fn attention_layers_gradients_match_finite_differences() {
 }
 
 /// The condition `c` of record row 0 of `cache` under a model.
-fn condition(cond: &Conditioner, cache: &TensorCache) -> Vec<f64> {
+fn condition(cond: &Conditioner, cache: &EpisodeTensors) -> Vec<f64> {
     let rows = Tensor::from_slice(&[0i64]);
     let d = Tensor::from_slice(&[0i64]);
     let ego = cache.ego.index_select(0, &d);
@@ -280,8 +280,8 @@ fn coordinate_free_models_never_see_object_geometry() {
         for kind in [ModelKind::Vtla, ModelKind::Fusion, ModelKind::Oracle] {
             let cfg = fixture::tiny(Domain::Panda, kind, 1);
             let spec = cache_spec(&cfg);
-            let a = TensorCache::from_episodes(episodes.clone(), &spec).unwrap();
-            let b = TensorCache::from_episodes(moved.clone(), &spec).unwrap();
+            let a = EpisodeTensors::from_episodes(episodes.clone(), &spec).unwrap();
+            let b = EpisodeTensors::from_episodes(moved.clone(), &spec).unwrap();
             tch::manual_seed(3);
             let vs = nn::VarStore::new(Device::Cpu);
             let cond = Conditioner::new(vs.root(), &cfg.model);
@@ -305,7 +305,7 @@ fn coordinate_free_models_never_see_object_geometry() {
 fn batches_carry_the_episodes_trajectories_and_token_sets() {
     let dir = fixture::panda();
     let cfg: RunConfig = fixture::tiny(Domain::Panda, ModelKind::Vtla, 1);
-    let cache = TensorCache::build(dir, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let cache = EpisodeTensors::build(dir, &cache_spec(&cfg), &|_, _| {}).unwrap();
     let ds = Dataset::open(dir).unwrap();
     let ep = ds.get(0).unwrap();
     let q = ep.demos[0].q().unwrap();

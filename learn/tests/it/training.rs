@@ -8,16 +8,16 @@ use std::process::Command;
 use tch::{Device, Kind, Tensor};
 use vtla::episode::{Dataset, Domain};
 use vtla::eval::PandaScorer;
-use vtla_learn::Generator;
+use vtla_learn::Policy;
 use vtla_learn::config::ModelKind;
-use vtla_learn::data::TensorCache;
+use vtla_learn::data::EpisodeTensors;
 use vtla_learn::train::{self, cache_spec};
 
 use crate::fixture;
 use crate::fixture::train_opts as opts;
 
 fn weights(run: &Path) -> Vec<(String, Vec<f32>)> {
-    let (g, _) = Generator::load(run, Device::Cpu).unwrap();
+    let (g, _) = Policy::load(run, Device::Cpu).unwrap();
     g.vars()
         .into_iter()
         .map(|(k, v)| (k, Vec::<f32>::try_from(&v.flatten(0, -1)).unwrap()))
@@ -35,8 +35,8 @@ fn metrics(run: &Path) -> Vec<serde_json::Value> {
 /// Successes among `k` candidates per record of `rows` (first demo's start
 /// state), scored by the core scorer.
 fn successes(
-    g: &Generator,
-    cache: &TensorCache,
+    g: &Policy,
+    cache: &EpisodeTensors,
     ds: &Dataset,
     k: i64,
     rows: &[i64],
@@ -91,7 +91,7 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     cfg.model.d_model = 64;
     cfg.model.unet_base = 32;
     let ds = Dataset::open(data).unwrap();
-    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let cache = EpisodeTensors::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
     let train_rows = cache.rows_of("train");
     assert!(train_rows.len() >= 8 && train_rows.len() < cache.records.len());
     let untrained = {
@@ -99,7 +99,7 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
             .traj
             .index_select(0, &Tensor::from_slice(&cache.demos_of("train")));
         let norm = vtla_learn::data::Normaliser::fit(&train, cfg.data.norm_scale, false);
-        let g = Generator::new(cfg.clone(), norm, Device::Cpu);
+        let g = Policy::new(cfg.clone(), norm, Device::Cpu);
         successes(&g, &cache, &ds, 8, &train_rows)
     };
     let summary = train_on(&cache, data, &run, cfg);
@@ -110,7 +110,7 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
         .collect();
     let first: f64 = flows[..10].iter().sum::<f64>() / 10.0;
     let last: f64 = flows[flows.len() - 10..].iter().sum::<f64>() / 10.0;
-    let (g, _) = Generator::load(&summary, Device::Cpu).unwrap();
+    let (g, _) = Policy::load(&summary, Device::Cpu).unwrap();
     let trained = successes(&g, &cache, &ds, 8, &train_rows);
     println!(
         "flow loss {first:.4} -> {last:.4} ({:.1}x); satisfied samples: untrained {}/{}, trained {}/{}",
@@ -138,7 +138,7 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
 
 /// Trains on an already-built cache (so a test can relabel splits); returns the run dir.
 fn train_on(
-    cache: &TensorCache,
+    cache: &EpisodeTensors,
     data: &Path,
     run: &Path,
     cfg: vtla_learn::config::RunConfig,
@@ -183,10 +183,10 @@ fn checkpoints_round_trip_in_rust_and_open_in_pytorch() {
     let (_t, run) = fixture::run_dir();
     let cfg = fixture::tiny(Domain::Panda, ModelKind::Fusion, 3);
     let s = train::train(&opts(data, &run, cfg.clone(), None), &mut |_| {}).unwrap();
-    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let cache = EpisodeTensors::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
     let ego = cache.ego.get(0);
-    let (g1, _) = Generator::load(&run, Device::Cpu).unwrap();
-    let (g2, ck) = Generator::load(&s.checkpoint, Device::Cpu).unwrap();
+    let (g1, _) = Policy::load(&run, Device::Cpu).unwrap();
+    let (g2, ck) = Policy::load(&s.checkpoint, Device::Cpu).unwrap();
     assert_eq!(ck.config, cfg);
     let a = g1.sample(&cache, 0, &ego, 4, 7, 5);
     let b = g2.sample(&cache, 0, &ego, 4, 7, 5);
@@ -381,9 +381,9 @@ fn a_controls_model_trains_and_samples_bounded_integrated_motions() {
     cfg.validate("test").unwrap();
     let s = train::train(&opts(data, &run, cfg.clone(), None), &mut |_| {}).unwrap();
     assert!(s.last_flow_loss.is_finite());
-    let cache = TensorCache::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
+    let cache = EpisodeTensors::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
     let ego = cache.ego.get(0);
-    let (g, _) = Generator::load(&run, Device::Cpu).unwrap();
+    let (g, _) = Policy::load(&run, Device::Cpu).unwrap();
     assert_eq!(g.model.shape(), (64, 7));
     let x = g.sample(&cache, 0, &ego, 8, 7, 5);
     assert_eq!(x.size(), vec![8, 64, 14]);

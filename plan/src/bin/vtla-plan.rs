@@ -17,7 +17,7 @@ use vtla::episode::{Dataset, Domain};
 use vtla::exit::Refusal;
 use vtla_datagen::scene_file::{Limits, SceneFile, SceneFileError};
 use vtla_learn::cli::Progress;
-use vtla_learn::{DeviceChoice, Generator};
+use vtla_learn::{DeviceChoice, Policy};
 use vtla_plan::{Outcome, PLAN_JSON, PLAN_MCAP, PLAN_TIMING, PlanError, PlanOptions};
 
 /// Plan in your own scene: a scene file and an STL task in, the best
@@ -169,8 +169,8 @@ fn plan(a: &PlanArgs) -> Result<()> {
         }
     }
     let device = vtla_learn::cli::resolve_device(a.device)?;
-    let (g, ck) = Generator::load(run, device)
-        .with_context(|| format!("loading the run {}", run.display()))?;
+    let (g, ck) =
+        Policy::load(run, device).with_context(|| format!("loading the run {}", run.display()))?;
     if g.config.domain != file.domain {
         return Err(Refusal::new(format!(
             "{}: the run {} was trained on {}, the scene is {} (key domain)",

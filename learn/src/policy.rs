@@ -1,6 +1,10 @@
-//! [`Generator`]: a model with its normaliser and config on a device, made
+//! [`Policy`]: a model with its normaliser and config on a device, made
 //! fresh from a [`RunConfig`] or loaded from a checkpoint; samples candidate
-//! trajectories in the dataset's units (a Panda model that generates controls,
+//! trajectories in the dataset's units. (The name is robot learning's: what a
+//! trained run turns into plans, as in "diffusion policy"; it was
+//! `Generator`, which clashed with the dataset generator `vtla-datagen`.
+//! The trainer holds one too, as the state it optimises.)
+//! (a Panda model that generates controls,
 //! [`Plan::Controls`], has them integrated from `q_0` into the dataset's
 //! `[q_{t+1}, u_t]` rows by [`integrate_controls`]).
 
@@ -10,14 +14,14 @@ use std::path::Path;
 use tch::{Device, Kind, Tensor, nn};
 
 use crate::config::{Plan, RunConfig};
-use crate::data::{Normaliser, TensorCache, condition_input};
+use crate::data::{EpisodeTensors, Normaliser, condition_input};
 use crate::error::{LearnError, Result};
 use crate::model::{ConditionInput, FlowModel};
 use crate::train::checkpoint::{self, Checkpoint};
 
 /// A model ready to train or sample.
 #[derive(Debug)]
-pub struct Generator {
+pub struct Policy {
     /// Its configuration.
     pub config: RunConfig,
     /// Its variables.
@@ -82,15 +86,15 @@ impl Draws {
     }
 }
 
-impl Generator {
+impl Policy {
     /// A freshly initialised model (initialisation seeded by the config's
     /// seed) with normalisation statistics `norm`.
-    pub fn new(config: RunConfig, norm: Normaliser, device: Device) -> Generator {
+    pub fn new(config: RunConfig, norm: Normaliser, device: Device) -> Policy {
         let vs = nn::VarStore::new(device);
         let model = with_torch_seed(config.train.seed, u64::MAX, || {
             FlowModel::new(vs.root() / "model", &config.model)
         });
-        Generator {
+        Policy {
             config,
             vs,
             model,
@@ -137,7 +141,7 @@ impl Generator {
     }
 
     /// Loads the latest checkpoint of a run directory (or a checkpoint file).
-    pub fn load(run_or_file: &Path, device: Device) -> Result<(Generator, Checkpoint)> {
+    pub fn load(run_or_file: &Path, device: Device) -> Result<(Policy, Checkpoint)> {
         let path = if run_or_file.is_dir() {
             checkpoint::latest(&run_or_file.join("checkpoints")).ok_or_else(|| LearnError::Run {
                 path: run_or_file.to_owned(),
@@ -148,7 +152,7 @@ impl Generator {
         };
         let ck = checkpoint::load(&path)?;
         let norm = Normaliser::from_tensor(&ck.norm, ck.config.data.norm_scale);
-        let mut g = Generator::new(ck.config.clone(), norm, device);
+        let mut g = Policy::new(ck.config.clone(), norm, device);
         g.load_weights(&ck, &path)?;
         Ok((g, ck))
     }
@@ -158,7 +162,7 @@ impl Generator {
     /// [`Self::sample_input`].
     pub fn sample(
         &self,
-        cache: &TensorCache,
+        cache: &EpisodeTensors,
         row: i64,
         ego: &Tensor,
         k: i64,
