@@ -109,7 +109,11 @@ impl RunsReport {
             md.push('\n');
         };
         let ks: Vec<usize> = self.entries[0].summary.spec.ks.clone();
-        md.push_str("Success@K (%), formula robustness > 0 as the paper scores it, mean +- sample std over seeds:\n\n");
+        md.push_str(if self.entries[0].summary.spec.domain == vtla::episode::Domain::Panda {
+            "Success@K (%), formula robustness > 0 (the paper's measure; of the candidates projected onto executable motions, or as generated where the label says `raw`), mean +- sample std over seeds:\n\n"
+        } else {
+            "Success@K (%), formula robustness > 0 of the generated path as the paper scores it, mean +- sample std over seeds:\n\n"
+        });
         header(&mut md);
         for k in &ks {
             md.push_str(&format!("| {k} |"));

@@ -98,14 +98,16 @@ pub struct EvalSpec {
 
 impl EvalSpec {
     /// A short label for figures and tables: the run directory's name (or
-    /// the model kind) and the intervention, e.g. `panda-vtla (dual)`.
+    /// the model kind) and the intervention, e.g. `panda-vtla (dual)`, with
+    /// `, raw` for a Panda evaluation scored as generated (`--raw`).
     pub fn label(&self) -> String {
         let name = Path::new(&self.run)
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .filter(|n| !n.is_empty())
             .unwrap_or_else(|| self.model.clone());
-        format!("{name} ({})", self.intervention.label(self.domain))
+        let raw = if self.raw { ", raw" } else { "" };
+        format!("{name} ({}{raw})", self.intervention.label(self.domain))
     }
 
     /// The fields a resumed evaluation must share.
