@@ -26,7 +26,9 @@ pub const REFUSED: u8 = 2;
 pub struct Refusal(Box<dyn std::error::Error + Send + Sync + 'static>);
 
 impl Refusal {
-    /// `err` (an error or a message) as a refusal.
+    /// `err` (an error or a message) as a refusal, already boxed in the
+    /// `anyhow::Error` every binary returns.
+    #[allow(clippy::new_ret_no_self)]
     pub fn new(
         err: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
     ) -> anyhow::Error {

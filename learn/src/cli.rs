@@ -138,7 +138,7 @@ impl Progress {
 /// `choice` as a libtorch device ([`DeviceChoice::resolve`] logs what
 /// `auto` chose and why); a missing GPU is a [`Refusal`].
 pub fn resolve_device(choice: DeviceChoice) -> anyhow::Result<Device> {
-    Ok(choice.resolve().map_err(Refusal::new)?)
+    choice.resolve().map_err(Refusal::new)
 }
 
 /// Whether `err` is a refusal of the input (module docs): a [`Refusal`] or a

@@ -111,7 +111,7 @@ fn trajectories<const N: usize>(
     match shape.len() {
         2 if shape[1] == N && shape[0] > 0 => Ok((false, vec![rows::<N>(a.view())])),
         3 if shape[2] == N && shape[1] > 0 => {
-            Ok((true, a.axis_iter(Axis(0)).map(|m| rows::<N>(m)).collect()))
+            Ok((true, a.axis_iter(Axis(0)).map(rows::<N>).collect()))
         }
         _ => Err(PyValueError::new_err(format!(
             "{what} has shape {shape:?}; want (T, {N}) or (K, T, {N})"

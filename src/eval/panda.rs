@@ -11,8 +11,8 @@
 //!   what an episode stores;
 //! - **motion** ([`PandaScorer::check_motion`]), the generator's own
 //!   verification: the start `q_0` is the task's (within
-//!   [`MOTION_TOLERANCE`]), the states integrate the controls (`q_{t+1} = q_t
-//!   + u_t dt` at [`PANDA_DT`], within [`MOTION_TOLERANCE`]), controls
+//!   [`MOTION_TOLERANCE`]), the states integrate the controls
+//!   (`q_{t+1} = q_t + u_t dt` at [`PANDA_DT`], within [`MOTION_TOLERANCE`]), controls
 //!   `|u| <= 1` rad/s ([`PANDA_MAX_CONTROL`], the task's bound, so no state
 //!   moves faster; the URDF's velocity limits are looser), joint position
 //!   limits, and the swept collision check of the arm's real collision
@@ -380,10 +380,10 @@ impl PandaScorer {
             .iter()
             .map(MotionViolation::reason)
             .collect();
-        if !reasons.contains(&MotionReason::Shape) {
-            if let Err(v) = self.sweep(q, &panda_obstacles(objects)) {
-                reasons.push(v.reason());
-            }
+        if !reasons.contains(&MotionReason::Shape)
+            && let Err(v) = self.sweep(q, &panda_obstacles(objects))
+        {
+            reasons.push(v.reason());
         }
         reasons.sort_unstable();
         reasons.dedup();

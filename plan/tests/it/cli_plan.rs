@@ -173,8 +173,8 @@ fn plans_on_both_example_scenes_and_reads_back() {
                 let u = p["controls"].as_array().unwrap();
                 assert_eq!((q.len(), u.len()), (65, 64));
                 let at = |v: &serde_json::Value, j: usize| v[j].as_f64().unwrap();
-                for j in 0..7 {
-                    assert!((at(&q[0], j) - ego[j]).abs() <= 1e-6);
+                for (j, &start) in ego.iter().take(7).enumerate() {
+                    assert!((at(&q[0], j) - start).abs() <= 1e-6);
                     for t in 0..64 {
                         let (q0, q1, ut) = (at(&q[t], j), at(&q[t + 1], j), at(&u[t], j));
                         assert!((q1 - (q0 + ut * 0.05)).abs() <= 1e-6, "t {t} joint {j}");

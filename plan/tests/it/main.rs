@@ -1,4 +1,5 @@
 //! Integration tests of `vtla-plan`.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 // The learning crate's tiny datasets and models (one definition for both
 // crates' tests).
