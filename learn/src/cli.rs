@@ -146,17 +146,8 @@ pub fn resolve_device(choice: DeviceChoice) -> anyhow::Result<Device> {
 pub fn is_refusal(err: &anyhow::Error) -> bool {
     vtla::exit::is_refusal(err)
         || err.chain().any(|e| {
-            matches!(
-                e.downcast_ref::<LearnError>(),
-                Some(
-                    LearnError::Config { .. }
-                        | LearnError::Dataset { .. }
-                        | LearnError::Run { .. }
-                        | LearnError::Evaluation { .. }
-                        | LearnError::Checkpoint { .. }
-                        | LearnError::Episode(_)
-                )
-            )
+            e.downcast_ref::<LearnError>()
+                .is_some_and(LearnError::is_refusal)
         })
 }
 

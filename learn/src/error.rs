@@ -95,6 +95,23 @@ pub enum LearnError {
 }
 
 /// The [`LearnError::Io`] of an operation on `path`, for `map_err`.
+impl LearnError {
+    /// Whether the error is about an input (a configuration, dataset, run,
+    /// evaluation directory, checkpoint or episode file) rather than failed
+    /// work: binaries exit 2 for it (`vtla::exit`).
+    pub fn is_refusal(&self) -> bool {
+        matches!(
+            self,
+            LearnError::Config { .. }
+                | LearnError::Dataset { .. }
+                | LearnError::Run { .. }
+                | LearnError::Evaluation { .. }
+                | LearnError::Checkpoint { .. }
+                | LearnError::Episode(_)
+        )
+    }
+}
+
 pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> LearnError + '_ {
     move |source| LearnError::Io {
         path: path.to_owned(),

@@ -55,14 +55,7 @@ impl PlanError {
     pub fn is_refusal(&self) -> bool {
         match self {
             PlanError::Scene(_) | PlanError::Run { .. } => true,
-            PlanError::Learn(e) => matches!(
-                e,
-                vtla_learn::LearnError::Config { .. }
-                    | vtla_learn::LearnError::Dataset { .. }
-                    | vtla_learn::LearnError::Run { .. }
-                    | vtla_learn::LearnError::Checkpoint { .. }
-                    | vtla_learn::LearnError::Episode(_)
-            ),
+            PlanError::Learn(e) => e.is_refusal(),
             _ => false,
         }
     }

@@ -137,16 +137,16 @@ impl Planned {
     }
 }
 
-/// The palette a run's images are in.
+/// The palette a run's images are in (its `data.palette`).
 pub fn run_palette(g: &Policy) -> Result<Palette> {
-    match g.config.data.palette.as_str() {
-        "unique" => Ok(Palette::Unique),
-        "legacy" => Ok(Palette::Legacy),
-        p => Err(PlanError::Run {
+    g.config
+        .data
+        .palette
+        .parse()
+        .map_err(|e: vtla::palette::ParsePaletteError| PlanError::Run {
             path: "run config".into(),
-            reason: format!("data.palette {p:?} is not unique or legacy"),
-        }),
-    }
+            reason: format!("data.palette: {e}"),
+        })
 }
 
 /// Renders the scene for the model: written by the dataset's episode
