@@ -222,7 +222,7 @@ pub fn random_route<R: Rng>(
     let free = maze.free_cells();
     for _ in 0..tries {
         let a = free[rng.random_range(0..free.len())];
-        let d = distances(maze, a);
+        let d = maze.distances(a);
         let far: Vec<Cell> = free
             .iter()
             .copied()
@@ -239,24 +239,3 @@ pub fn random_route<R: Rng>(
     None
 }
 
-/// Breadth-first distances (in moves) from `start` to every cell, `None` where unreachable.
-pub fn distances(maze: &Maze, start: Cell) -> Vec<Option<u32>> {
-    let n = maze.rows() * maze.cols();
-    let idx = |(r, c): Cell| r * maze.cols() + c;
-    let mut dist = vec![None; n];
-    if !maze.is_free(start) {
-        return dist;
-    }
-    let mut queue = std::collections::VecDeque::from([start]);
-    dist[idx(start)] = Some(0);
-    while let Some(cell) = queue.pop_front() {
-        let d = dist[idx(cell)].unwrap_or(0);
-        for nb in maze.neighbours(cell) {
-            if dist[idx(nb)].is_none() {
-                dist[idx(nb)] = Some(d + 1);
-                queue.push_back(nb);
-            }
-        }
-    }
-    dist
-}

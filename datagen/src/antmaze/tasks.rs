@@ -48,7 +48,7 @@ use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use vtla::scene::{MAX_OBJECTS, ObjectRole, SceneObject, Shape};
 
-use super::astar::{SearchMode, distances, plan};
+use super::astar::{SearchMode, plan};
 use super::maze::{Cell, Maze};
 
 /// Radius of every AntMaze region (m).
@@ -287,7 +287,7 @@ impl Distances {
         let mut d = vec![None; cells * cells];
         for c in maze.free_cells() {
             let i = c.0 * maze.cols() + c.1;
-            d[i * cells..(i + 1) * cells].copy_from_slice(&distances(maze, c));
+            d[i * cells..(i + 1) * cells].copy_from_slice(&maze.distances(c));
         }
         Distances {
             cols: maze.cols(),

@@ -4,7 +4,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vtla_datagen::antmaze::Maze;
-use vtla_datagen::antmaze::astar::{Move, SearchMode, distances, plan};
+use vtla_datagen::antmaze::astar::{Move, SearchMode, plan};
 
 fn rng() -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(5)
@@ -136,7 +136,7 @@ fn paths_on_the_large_maze_are_valid_and_shortest_without_noise() {
     let mut r = ChaCha8Rng::seed_from_u64(11);
     for (i, &s) in free.iter().enumerate().step_by(7) {
         let g = free[(i * 31 + 5) % free.len()];
-        let bfs = distances(&m, s)[g.0 * m.cols() + g.1].unwrap();
+        let bfs = m.distances(s)[g.0 * m.cols() + g.1].unwrap();
         for k in 0..6 {
             let mut mode = SearchMode::sample(&mut r);
             if k == 0 {

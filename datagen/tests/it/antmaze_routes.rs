@@ -6,7 +6,6 @@
 
 use std::collections::BTreeSet;
 
-use vtla_datagen::antmaze::astar::distances;
 use vtla_datagen::antmaze::generate::start_position;
 use vtla_datagen::antmaze::tasks::Node;
 use vtla_datagen::antmaze::{Cell, Family, Maze, Structure, TaskPlan};
@@ -77,7 +76,7 @@ fn key_door_goal_is_a_random_walk_end_and_doors_follow_keys() {
     let maze = Maze::large();
     let mut dists = BTreeSet::new();
     for p in plans(Family::KeyDoor, 300) {
-        let d = distances(&maze, p.start);
+        let d = maze.distances(p.start);
         let g = p.goal();
         let k = d[g.0 * maze.cols() + g.1].unwrap();
         assert!((1..=10).contains(&k), "goal {k} moves away");

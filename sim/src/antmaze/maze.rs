@@ -170,6 +170,46 @@ impl Maze {
         out
     }
 
+    /// Breadth-first distances (in moves) from `start` to every cell, indexed
+    /// `row * cols + col`; `None` where unreachable (and everywhere when
+    /// `start` is not free).
+    pub fn distances(&self, start: Cell) -> Vec<Option<u32>> {
+        let idx = |(r, c): Cell| r * self.cols + c;
+        let mut dist = vec![None; self.rows * self.cols];
+        if !self.is_free(start) {
+            return dist;
+        }
+        let mut queue = std::collections::VecDeque::from([start]);
+        dist[idx(start)] = Some(0);
+        while let Some(cell) = queue.pop_front() {
+            let d = dist[idx(cell)].unwrap_or(0);
+            for nb in self.neighbours(cell) {
+                if dist[idx(nb)].is_none() {
+                    dist[idx(nb)] = Some(d + 1);
+                    queue.push_back(nb);
+                }
+            }
+        }
+        dist
+    }
+
+    /// A shortest 4-connected route of free cells from `from` to `to`, both
+    /// included (the first neighbour in [`Maze::neighbours`] order that is
+    /// one move closer, at every step); `None` when `to` is unreachable.
+    pub fn shortest_route(&self, from: Cell, to: Cell) -> Option<Vec<Cell>> {
+        let dist = self.distances(to);
+        let at = |(r, c): Cell| dist[r * self.cols + c];
+        let mut d = at(from)?;
+        let mut route = vec![from];
+        let mut cell = from;
+        while d > 0 {
+            cell = self.neighbours(cell).find(|&n| at(n) == Some(d - 1))?;
+            route.push(cell);
+            d -= 1;
+        }
+        Some(route)
+    }
+
     /// The 4-connected free neighbours of `cell`, in the order up, down, left, right
     /// (row - 1, row + 1, col - 1, col + 1).
     pub fn neighbours(&self, (r, c): Cell) -> impl Iterator<Item = Cell> + '_ {
@@ -186,6 +226,22 @@ impl Maze {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Breadth-first routes by hand on the large maze (rows 1..3:
+    /// `100001000001`, `101101010101`, `100000010001`): from (1, 4) to
+    /// (1, 6) round the wall (1, 5), down column 4, along row 3 and up
+    /// column 6 (the only 6-move route); a wall target is unreachable.
+    #[test]
+    fn shortest_routes_by_hand() {
+        let m = Maze::large();
+        assert_eq!(
+            m.shortest_route((1, 4), (1, 6)),
+            Some(vec![(1, 4), (2, 4), (3, 4), (3, 5), (3, 6), (2, 6), (1, 6)])
+        );
+        assert_eq!(m.distances((1, 4))[m.cols() + 6], Some(6));
+        assert_eq!(m.shortest_route((1, 1), (1, 1)), Some(vec![(1, 1)]));
+        assert_eq!(m.shortest_route((1, 1), (1, 5)), None);
+    }
 
     #[test]
     fn large_maze_frame_matches_reference() {
