@@ -2,8 +2,11 @@
 mcap + mcap-protobuf-support + Pillow) on datasets made by `datagen`."""
 import io
 import math
+import os
 import pickle
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -165,16 +168,66 @@ def record_index(rec):
     return rec.index
 
 
-def test_torch_dataset_or_its_import_guard(panda_dir):
+def test_torch_dataset_import_guard_without_torch():
+    # A fresh interpreter where `import torch` fails: the name is absent from
+    # __all__ and reaching for it raises an ImportError that names torch.
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "import vtla.episodes as e\n"
+        "assert 'TorchDataset' not in e.__all__, e.__all__\n"
+        "try:\n"
+        "    e.TorchDataset\n"
+        "except ImportError as err:\n"
+        "    assert 'torch' in str(err), err\n"
+        "else:\n"
+        "    raise SystemExit('TorchDataset without torch')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def torch_or_skip():
+    """torch, or a skip; a failure when tools/test-python promised torch
+    (VTLA_REQUIRE_TORCH=1: it linked the libtorch wheel's torch into the venv)."""
     try:
-        import torch  # noqa: F401
+        import torch
     except ImportError:
-        with pytest.raises(ImportError, match="torch"):
-            episodes.TorchDataset
-        assert "TorchDataset" not in episodes.__all__
-        return
+        if os.environ.get("VTLA_REQUIRE_TORCH") == "1":
+            pytest.fail("VTLA_REQUIRE_TORCH=1 but torch does not import")
+        pytest.skip("torch not installed")
+    return torch
+
+
+def test_torch_dataset_matches_dataset_and_pickles(panda_dir):
+    torch_or_skip()
     td = episodes.TorchDataset(panda_dir, transform=record_index)
     ds = Dataset(panda_dir)
+    assert "TorchDataset" in episodes.__all__
     assert len(td) == len(ds) and [td[k] for k in range(len(td))] == [r.index for r in ds]
     clone = pickle.loads(pickle.dumps(td))
     assert clone._ds is None and clone[0] == td[0]
+
+
+def views_and_index(rec):
+    """Picklable (spawned workers import it): the index and every image's shape and pixel sum."""
+    return rec.index, sorted((t, a.shape, int(a.sum(dtype=np.int64))) for t, a in rec.images.items())
+
+
+def only(batch):
+    return batch[0]
+
+
+@pytest.mark.parametrize("start", ["fork", "spawn", "forkserver"])
+def test_torch_dataset_in_dataloader_workers(panda_dir, start):
+    # Two worker processes, each opening its own reader (spawn and
+    # forkserver, Python 3.14's default on Linux, pickle the dataset; fork
+    # copies it): together they yield every record once, with the views the
+    # in-process Dataset decodes.
+    torch = torch_or_skip()
+    td = episodes.TorchDataset(panda_dir, transform=views_and_index)
+    loader = torch.utils.data.DataLoader(
+        td, batch_size=1, num_workers=2, collate_fn=only, multiprocessing_context=start
+    )
+    got = sorted(loader)
+    want = sorted(views_and_index(r) for r in Dataset(panda_dir))
+    assert got == want and len(got) == len(td)

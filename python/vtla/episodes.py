@@ -228,20 +228,24 @@ class Dataset:
         return f"Dataset({self.dir!r}, domain={self.domain!r}, records={len(self)})"
 
 
-def _torch_dataset_class():
-    try:
-        import torch.utils.data as tud
-    except ImportError:
-        return None
+try:
+    import torch.utils.data as _tud
+except ImportError:
+    _tud = None
 
-    class TorchDataset(tud.Dataset):
+if _tud is not None:
+    # Defined at module level (not in a function) so that pickle finds it by
+    # name: spawned and forkserver DataLoader workers unpickle the dataset.
+    class TorchDataset(_tud.Dataset):
         """A :class:`Dataset` as a ``torch.utils.data.Dataset``.
 
         ``TorchDataset(dir, transform=None)``: item ``k`` is
         ``transform(record)`` (default: the :class:`Record` itself; pass a
         transform that returns tensors, or a ``collate_fn``, to batch).
-        Safe with DataLoader workers: each process opens its own reader on
-        first use (the reader is never pickled).
+        Safe with DataLoader workers under every start method (fork, spawn,
+        forkserver): each process opens its own reader on first use, and the
+        reader is never pickled (``transform`` must be picklable for spawn
+        and forkserver, e.g. a module-level function).
         """
 
         def __init__(self, dir, transform: Optional[Callable[[Record], Any]] = None):
@@ -268,17 +272,10 @@ def _torch_dataset_class():
             state["_ds"], state["_pid"] = None, None
             return state
 
-    return TorchDataset
-
-
-_TorchDataset = _torch_dataset_class()
-if _TorchDataset is not None:
     __all__.append("TorchDataset")
+else:
 
-
-def __getattr__(name: str):
-    if name == "TorchDataset":
-        if _TorchDataset is None:
+    def __getattr__(name: str):
+        if name == "TorchDataset":
             raise ImportError("vtla.episodes.TorchDataset needs PyTorch: `pip install torch` (torch is not importable here)")
-        return _TorchDataset
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
