@@ -238,4 +238,3 @@ pub fn random_route<R: Rng>(
     }
     None
 }
-

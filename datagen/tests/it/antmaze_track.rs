@@ -57,14 +57,20 @@ fn demonstration_paths_executed_by_the_tracker_satisfy_their_formulas() {
             if run.execution.upright() && rho > 0.0 {
                 passed += 1;
             } else {
-                failures.push((index, rho, run.execution.fell_at, run.wall_contact_steps));
+                failures.push((
+                    index,
+                    d.robustness,
+                    rho,
+                    run.execution.fell_at,
+                    run.wall_contact_steps,
+                ));
             }
         }
     }
     assert!(tried >= 50, "only {tried} demonstrations");
     assert!(
         passed as f64 >= 0.95 * tried as f64,
-        "{passed} of {tried} pass; failures (record, robustness, fell_at, wall steps): {failures:?}"
+        "{passed} of {tried} pass; failures (record, demonstration robustness, executed robustness, fell_at, wall steps): {failures:?}"
     );
 }
 
@@ -104,7 +110,6 @@ fn an_executed_path_replays_identically() {
     );
 }
 
-
 /// The plan's timing, not only its shape: a plan that walks row 1 from
 /// (1, 1) to (1, 4) (12 m) at 0.03 m a step (0.6 m/s, a fifth of the ant's
 /// cruise speed) and then waits keeps the ant from running ahead: at every
@@ -118,15 +123,33 @@ fn a_slow_plan_holds_the_ant_back() {
     let plan_x = |t: usize| start_xy[0] + (0.03 * t as f64).min(12.0);
     let path: Vec<[f64; 2]> = (0..512).map(|t| [plan_x(t), start_xy[1]]).collect();
     let p = TrackParams::default();
-    let run = track_path(&maze, &start, &path, &p, &FollowerParams::default(), &GaitParams::default())
-        .unwrap();
+    let run = track_path(
+        &maze,
+        &start,
+        &path,
+        &p,
+        &FollowerParams::default(),
+        &GaitParams::default(),
+    )
+    .unwrap();
     for (t, xy) in run.execution.xy.iter().enumerate() {
         let bound = plan_x((t + p.lead).min(511)) + p.slow_down + 0.3;
-        assert!(xy[0] <= bound, "step {t}: ant at x = {:.2}, bound {bound:.2}", xy[0]);
+        assert!(
+            xy[0] <= bound,
+            "step {t}: ant at x = {:.2}, bound {bound:.2}",
+            xy[0]
+        );
     }
     // Untimed, the follower would have covered the 12 m in about 100 steps
     // (3.5 m/s cruise); timed, at step 200 the ant is still short of the end.
-    assert!(run.execution.xy[200][0] < start_xy[0] + 11.0, "{:?}", run.execution.xy[200]);
+    assert!(
+        run.execution.xy[200][0] < start_xy[0] + 11.0,
+        "{:?}",
+        run.execution.xy[200]
+    );
     let end = run.execution.observations[512];
-    assert!((end[0] - path[511][0]).hypot(end[1] - path[511][1]) < 0.5, "{end:?}");
+    assert!(
+        (end[0] - path[511][0]).hypot(end[1] - path[511][1]) < 0.5,
+        "{end:?}"
+    );
 }

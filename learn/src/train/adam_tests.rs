@@ -27,7 +27,11 @@ fn constant_gradient_closed_form() {
     for _ in 0..steps {
         with_grad(&p, &gt);
         adam.step(&params, lr, 0.0);
-        assert_eq!(p.grad().abs().sum(Kind::Float).double_value(&[]), 0.0, "gradient zeroed");
+        assert_eq!(
+            p.grad().abs().sum(Kind::Float).double_value(&[]),
+            0.0,
+            "gradient zeroed"
+        );
     }
     let st = &adam.state["w"];
     assert_eq!(st.step, steps as u64);
@@ -38,9 +42,18 @@ fn constant_gradient_closed_form() {
         assert!((got_p - want_p).abs() < 1e-6, "p[{i}] {got_p} vs {want_p}");
         let want_m = (1.0 - b1.powi(steps)) * gi;
         let want_v = (1.0 - b2.powi(steps)) * gi * gi;
-        let (m, v) = (st.m.double_value(&[i as i64]), st.v.double_value(&[i as i64]));
-        assert!((m - want_m).abs() <= 1e-6 * want_m.abs().max(1e-6), "m[{i}] {m} vs {want_m}");
-        assert!((v - want_v).abs() <= 1e-5 * want_v.abs().max(1e-9), "v[{i}] {v} vs {want_v}");
+        let (m, v) = (
+            st.m.double_value(&[i as i64]),
+            st.v.double_value(&[i as i64]),
+        );
+        assert!(
+            (m - want_m).abs() <= 1e-6 * want_m.abs().max(1e-6),
+            "m[{i}] {m} vs {want_m}"
+        );
+        assert!(
+            (v - want_v).abs() <= 1e-5 * want_v.abs().max(1e-9),
+            "v[{i}] {v} vs {want_v}"
+        );
     }
 }
 
@@ -69,6 +82,9 @@ fn zero_learning_rate_keeps_the_parameter() {
     let mut adam = Adam::new([0.9, 0.999], 1e-8);
     with_grad(&p, &Tensor::from_slice(&[1.0f32, 1.0]));
     adam.step(&params, 0.0, 0.0);
-    assert_eq!(Vec::<f32>::try_from(&p.detach()).unwrap_or_default(), vec![1.0, -2.0]);
+    assert_eq!(
+        Vec::<f32>::try_from(&p.detach()).unwrap_or_default(),
+        vec![1.0, -2.0]
+    );
     assert_eq!(adam.state["w"].step, 1);
 }

@@ -28,10 +28,12 @@
 //! Calibration, measured (`antmaze_track`, seed 21, records 0..128, one
 //! demonstration each): the stored demonstrations' own paths executed this
 //! way pass 99 of 121 (82 %; 48 of the 59 of records 0..64, 11 of the 13 of
-//! records 0..16), short of the 95 % goal. Most failures are demonstrations
-//! whose robustness margin is a fraction of a metre, lost to the tracker's
-//! deviation (its waypoints are the cell centres without the demonstration's
-//! jitter); a few are an ant slowed against a wall after a corner. Executed
+//! records 0..16), short of the 95 % goal. Of the 11 failures of records
+//! 0..64, 5 miss by less than 0.4 (executed robustness, metres; the
+//! demonstrations' own margins are 0.1 to 1), with no wall contact: the
+//! tracker's waypoints are the cell centres without the demonstration's
+//! jitter. The other 6 miss by 4 to 136, 5 of them after wall contacts (an
+//! ant slowed against a wall after a corner). Executed
 //! success is therefore a lower bound. (Before, steering at the path sample
 //! `lead` steps ahead: 8 of 13.)
 //!
@@ -327,7 +329,13 @@ mod tests {
         let r = CellRoute::of(&maze, &path);
         assert_eq!(
             r.waypoints,
-            vec![[-14.0, 12.0], [-10.0, 12.0], [-6.0, 12.0], [-6.0, 8.0], [-5.5, 4.2]]
+            vec![
+                [-14.0, 12.0],
+                [-10.0, 12.0],
+                [-6.0, 12.0],
+                [-6.0, 8.0],
+                [-5.5, 4.2]
+            ]
         );
         assert_eq!(r.enters, vec![3, 7, 11, 15, 19]);
         assert_eq!(
@@ -336,15 +344,20 @@ mod tests {
         );
         let arc = r.arc_lengths([-18.0, 12.0]);
         let want = [4.0, 8.0, 12.0, 16.0, 16.0 + 3.8f64.hypot(0.5)];
-        assert!(arc.iter().zip(want).all(|(a, w)| (a - w).abs() < 1e-12), "{arc:?}");
+        assert!(
+            arc.iter().zip(want).all(|(a, w)| (a - w).abs() < 1e-12),
+            "{arc:?}"
+        );
 
         // Straight through the wall cell (1, 5) from (1, 4) to (1, 6): the
         // wall samples are skipped and the only way round, down column 4,
         // along row 3 and up column 6, is inserted, entered with (1, 6).
         let through: Vec<[f64; 2]> = (0..=8).map(|i| [-6.0 + i as f64, 12.0]).collect();
         let r = CellRoute::of(&maze, &through);
-        let centres: Vec<[f64; 2]> =
-            [(2, 4), (3, 4), (3, 5), (3, 6)].iter().map(|&c| maze.cell_centre(c)).collect();
+        let centres: Vec<[f64; 2]> = [(2, 4), (3, 4), (3, 5), (3, 6)]
+            .iter()
+            .map(|&c| maze.cell_centre(c))
+            .collect();
         assert_eq!(r.waypoints[..4], centres[..]);
         assert_eq!(r.waypoints[4], maze.cell_centre((2, 6)));
         assert_eq!(r.waypoints[5], [2.0, 12.0]); // the end, the centre of (1, 6)
@@ -353,8 +366,15 @@ mod tests {
         // Wobbling across the border y = 10 of (1, 1) and (2, 1) is not a
         // zigzag of cells; (2, 1) counts at y = 9.0, (3, 1) at 5.5.
         let wobble = [
-            [-18.0, 12.0], [-18.0, 10.1], [-18.0, 9.9], [-18.0, 10.1], [-18.0, 9.9],
-            [-18.0, 9.0], [-18.0, 6.0], [-18.0, 5.5], [-18.0, 4.0],
+            [-18.0, 12.0],
+            [-18.0, 10.1],
+            [-18.0, 9.9],
+            [-18.0, 10.1],
+            [-18.0, 9.9],
+            [-18.0, 9.0],
+            [-18.0, 6.0],
+            [-18.0, 5.5],
+            [-18.0, 4.0],
         ];
         let r = CellRoute::of(&maze, &wobble);
         assert_eq!(r.waypoints, vec![[-18.0, 8.0], [-18.0, 4.0]]);
