@@ -155,7 +155,10 @@ pub struct DataConfig {
     pub norm_scale: f64,
     /// Min-max statistics per time step as well as per channel (default: false Panda, true AntMaze).
     pub norm_per_step: bool,
-    /// What the model generates (default: states): see [`Plan`].
+    /// What the model generates (default: states with the `paper` preset,
+    /// the paper's parameterisation; controls for Panda with `small`, which
+    /// measured better on the small experiment, formula and executable
+    /// Success@128 alike: `docs/results/experiment-small/panda`): see [`Plan`].
     #[serde(default)]
     pub plan: Plan,
 }
@@ -176,6 +179,16 @@ pub enum Plan {
     /// integration maps one to one onto the states, so the loss needs no
     /// integration.
     Controls,
+}
+
+impl Plan {
+    /// Channels of the model's trajectory (`model.traj_dim`) under this plan.
+    pub fn traj_dim(self, domain: Domain) -> i64 {
+        match self {
+            Plan::States => domain_shape(domain).1,
+            Plan::Controls => 7,
+        }
+    }
 }
 
 /// One training stage.
@@ -365,6 +378,10 @@ impl RunConfig {
                 vec![1, 2, 4, 8]
             };
             cfg.data.image_size = 64;
+            if panda {
+                cfg.data.plan = Plan::Controls;
+                cfg.model.traj_dim = Plan::Controls.traj_dim(domain);
+            }
             let t = &mut cfg.train;
             t.batch_size = if panda { 64 } else { 32 };
             t.lr = 1e-3;
@@ -401,13 +418,19 @@ impl RunConfig {
             origin: origin.into(),
             reason: e.to_string(),
         })?;
+        // A document that chooses the plan but not the width gets the plan's width.
+        let plan_only = over.get("data").and_then(|d| d.get("plan")).is_some()
+            && over.get("model").and_then(|m| m.get("traj_dim")).is_none();
         merge(&mut base, over);
-        let cfg: RunConfig = base
-            .try_into()
-            .map_err(|e: toml::de::Error| LearnError::Config {
-                origin: origin.into(),
-                reason: e.to_string(),
-            })?;
+        let mut cfg: RunConfig =
+            base.try_into()
+                .map_err(|e: toml::de::Error| LearnError::Config {
+                    origin: origin.into(),
+                    reason: e.to_string(),
+                })?;
+        if plan_only {
+            cfg.model.traj_dim = cfg.data.plan.traj_dim(cfg.domain);
+        }
         cfg.validate(origin)?;
         Ok(cfg)
     }
@@ -519,6 +542,16 @@ impl RunConfig {
                 "data.image_size",
                 self.data.image_size.to_string(),
                 "in 8..=1024",
+            );
+        }
+        if self.data.plan == Plan::States && m.traj_dim != Plan::States.traj_dim(self.domain) {
+            return bad(
+                "model.traj_dim",
+                m.traj_dim.to_string(),
+                &format!(
+                    "{} (the dataset's rows) with data.plan = \"states\"",
+                    Plan::States.traj_dim(self.domain)
+                ),
             );
         }
         if self.data.plan == Plan::Controls {

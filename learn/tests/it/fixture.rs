@@ -85,6 +85,12 @@ pub fn run_dir() -> (tempfile::TempDir, PathBuf) {
 /// A tiny model and schedule: one `main` stage of `steps` steps.
 pub fn tiny(domain: Domain, kind: ModelKind, steps: u64) -> RunConfig {
     let mut c = RunConfig::preset(Preset::Small, domain, kind);
+    // The dataset's rows (the paper's parameterisation), not the small
+    // preset's Panda default of controls: the tests that train through
+    // this fixture keep the 14-channel path covered; the controls path has
+    // its own test (training.rs) and the CLI tests run the preset as it is.
+    c.data.plan = vtla_learn::config::Plan::States;
+    c.model.traj_dim = vtla_learn::config::Plan::States.traj_dim(domain);
     c.model.d_model = 32;
     c.model.gcn_width = 32;
     c.model.d_obj = 8;
