@@ -1,6 +1,9 @@
 //! [`ContactSheet`]: several images side by side in one PNG, for people to
 //! look at, labelled (view titles, object ids at their pixels, a caption such
-//! as the formula) in `font8x8` glyphs; and the PNG encoding used everywhere.
+//! as the formula) in `font8x8` glyphs, with a narrow slashed zero and a
+//! round capital O so that object ids such as `O0` read as a letter and a
+//! digit; marks that would cover each other are moved apart; and the PNG
+//! encoding used everywhere.
 
 use std::path::Path;
 
@@ -109,20 +112,27 @@ impl ContactSheet {
                 &t.title,
                 Rgb([255, 255, 255]),
             );
-            for m in &t.marks {
-                let px = i64::from(x) + (m.pixel[0] * f64::from(*k)).round() as i64;
-                let py = i64::from(top) + (m.pixel[1] * f64::from(*k)).round() as i64;
-                // A small white box with black text, its top-left at the point.
-                let bw = 8 * LABEL_SCALE * m.text.chars().count() as u32 + 2;
-                fill(
-                    &mut sheet,
-                    px,
-                    py,
-                    bw,
-                    8 * LABEL_SCALE + 2,
-                    Rgb([255, 255, 255]),
-                );
-                draw_text(&mut sheet, px + 1, py + 1, &m.text, Rgb([0, 0, 0]));
+            // Small white boxes with black text, each with its top-left at
+            // its point unless that covers an earlier box.
+            let wanted: Vec<LabelBox> = t
+                .marks
+                .iter()
+                .map(|m| LabelBox {
+                    x: i64::from(x) + (m.pixel[0] * f64::from(*k)).round() as i64,
+                    y: i64::from(top) + (m.pixel[1] * f64::from(*k)).round() as i64,
+                    w: 8 * LABEL_SCALE * m.text.chars().count() as u32 + 2,
+                    h: MARK_HEIGHT,
+                })
+                .collect();
+            let tile = LabelBox {
+                x: i64::from(x),
+                y: i64::from(top),
+                w: img.width(),
+                h: img.height(),
+            };
+            for (m, b) in t.marks.iter().zip(place_labels(&wanted, &tile)) {
+                fill(&mut sheet, b.x, b.y, b.w, b.h, Rgb([255, 255, 255]));
+                draw_text(&mut sheet, b.x + 1, b.y + 1, &m.text, Rgb([0, 0, 0]));
             }
             x += img.width() + SHEET_GAP;
         }
@@ -137,6 +147,76 @@ impl ContactSheet {
             );
         }
         sheet
+    }
+}
+
+/// Height of a mark's box: one glyph and a pixel of margin above and below.
+const MARK_HEIGHT: u32 = 8 * LABEL_SCALE + 2;
+
+/// A label's box on the sheet: top-left corner and size in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LabelBox {
+    x: i64,
+    y: i64,
+    w: u32,
+    h: u32,
+}
+
+impl LabelBox {
+    /// Whether the two boxes share a pixel.
+    fn overlaps(&self, o: &LabelBox) -> bool {
+        self.x < o.x + i64::from(o.w)
+            && o.x < self.x + i64::from(self.w)
+            && self.y < o.y + i64::from(o.h)
+            && o.y < self.y + i64::from(self.h)
+    }
+
+    /// Whether the box lies inside `area`.
+    fn inside(&self, area: &LabelBox) -> bool {
+        self.x >= area.x
+            && self.y >= area.y
+            && self.x + i64::from(self.w) <= area.x + i64::from(area.w)
+            && self.y + i64::from(self.h) <= area.y + i64::from(area.h)
+    }
+}
+
+/// Where the label boxes `wanted` go, in order: each at its wanted place
+/// unless it would cover a box placed before it, then at the nearest free
+/// place a whole box height (plus a pixel) above or below, preferring
+/// places inside `tile` (the image the labels are on), else left where
+/// wanted.
+fn place_labels(wanted: &[LabelBox], tile: &LabelBox) -> Vec<LabelBox> {
+    let mut placed: Vec<LabelBox> = Vec::with_capacity(wanted.len());
+    for b in wanted {
+        let step = i64::from(b.h) + 1;
+        let tries = || {
+            (0..2 * wanted.len() as i64 + 1).map(|i| {
+                // 0, +1, -1, +2, -2, ... box heights.
+                let k = if i % 2 == 1 { (i + 1) / 2 } else { -(i / 2) };
+                LabelBox {
+                    y: b.y + k * step,
+                    ..*b
+                }
+            })
+        };
+        let free = |c: &LabelBox| !placed.iter().any(|p| p.overlaps(c));
+        let spot = tries()
+            .find(|c| free(c) && c.inside(tile))
+            .or_else(|| tries().find(|c| free(c)))
+            .unwrap_or(*b);
+        placed.push(spot);
+    }
+    placed
+}
+
+/// The 8 x 8 glyph of ASCII `code`: `font8x8`'s, except a narrow slashed
+/// zero (as wide as the other digits) and a taller, round capital O, so
+/// that `O0` does not read `00`.
+fn glyph(code: usize) -> [u8; 8] {
+    match code as u8 {
+        b'0' => [0x1E, 0x33, 0x33, 0x3B, 0x37, 0x33, 0x1E, 0x00],
+        b'O' => [0x1C, 0x36, 0x63, 0x63, 0x63, 0x63, 0x36, 0x1C],
+        _ => font8x8::legacy::BASIC_LEGACY[code],
     }
 }
 
@@ -182,7 +262,8 @@ fn fill(img: &mut RgbImage, x: i64, y: i64, w: u32, h: u32, c: Rgb<u8>) {
 }
 
 /// Draws ASCII `text` with its top-left corner at `(x, y)` in the 8 x 8
-/// glyphs of `font8x8`, scaled by [`LABEL_SCALE`]; other characters as `?`.
+/// glyphs of `font8x8` (zero and capital O redrawn, see the module docs),
+/// scaled by [`LABEL_SCALE`]; other characters as `?`.
 /// Pixels outside the image are skipped.
 pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, colour: Rgb<u8>) {
     let s = i64::from(LABEL_SCALE);
@@ -192,9 +273,8 @@ pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, text: &str, colour: Rgb<u8>
         } else {
             '?' as usize
         };
-        let glyph = font8x8::legacy::BASIC_LEGACY[code];
         let gx = x + 8 * s * i as i64;
-        for (row, bits) in glyph.iter().enumerate() {
+        for (row, bits) in glyph(code).iter().enumerate() {
             for col in 0..8 {
                 // Bit 0 is the leftmost pixel of a glyph row.
                 if bits >> col & 1 == 1 {
@@ -236,10 +316,10 @@ pub fn write_png(img: &RgbImage, path: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
-    /// Whether the glyph of `ch` (straight from `font8x8`) is drawn in `c`
-    /// at `(x, y)`, and only there within its cell.
+    /// Whether the glyph of `ch` is drawn in `c` at `(x, y)`, and only there
+    /// within its cell.
     fn glyph_at(img: &RgbImage, x: u32, y: u32, ch: char, c: Rgb<u8>) -> bool {
-        let glyph = font8x8::legacy::BASIC_LEGACY[ch as usize];
+        let glyph = glyph(ch as usize);
         (0..8 * LABEL_SCALE).all(|dy| {
             (0..8 * LABEL_SCALE).all(|dx| {
                 let on = glyph[(dy / LABEL_SCALE) as usize] >> (dx / LABEL_SCALE) & 1 == 1;
@@ -281,6 +361,45 @@ mod tests {
         // 140 px hold 8 glyphs: "O7" wraps onto a second line.
         assert!(glyph_at(&out, SHEET_GAP, cy + LINE_HEIGHT, 'O', white));
         assert_eq!(out.height(), top + 64 + SHEET_GAP + 2 * LINE_HEIGHT);
+    }
+
+    /// The letter O and the digit zero differ in at least a quarter of
+    /// their pixels, and zero keeps the width of the other digits.
+    #[test]
+    fn letter_o_and_zero_differ() {
+        let (o, z) = (glyph(b'O' as usize), glyph(b'0' as usize));
+        let differ: u32 = o.iter().zip(&z).map(|(a, b)| (a ^ b).count_ones()).sum();
+        let on: u32 = o.iter().map(|r| r.count_ones()).sum();
+        assert!(4 * differ >= on, "{differ} of {on}");
+        let width = |g: [u8; 8]| g.iter().fold(0u8, |a, r| a | r);
+        assert_eq!(width(z), width(glyph(b'3' as usize)));
+    }
+
+    /// Marks at one point are stacked apart, inside their tile; a free mark
+    /// stays where it was wanted.
+    #[test]
+    fn labels_do_not_overlap() {
+        let tile = LabelBox {
+            x: 0,
+            y: 0,
+            w: 128,
+            h: 128,
+        };
+        let at = |x, y| LabelBox { x, y, w: 34, h: 18 };
+        let wanted = [at(40, 40), at(44, 42), at(40, 40), at(90, 0)];
+        let got = place_labels(&wanted, &tile);
+        assert_eq!(got[0], wanted[0]);
+        assert_eq!(got[3], wanted[3]);
+        for (i, a) in got.iter().enumerate() {
+            assert!(a.inside(&tile), "{a:?}");
+            assert_eq!(a.x, wanted[i].x);
+            for b in &got[i + 1..] {
+                assert!(!a.overlaps(b), "{a:?} {b:?}");
+            }
+        }
+        // At the bottom edge the second box goes above.
+        let low = place_labels(&[at(10, 110), at(10, 110)], &tile);
+        assert!(low[1].y < low[0].y);
     }
 
     #[test]
