@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use super::format::{DatasetIndex, FORMAT_VERSION, IndexEntry, readable_version};
+use super::format::{DatasetIndex, FORMAT_VERSION, IndexEntry, Split, readable_version};
 use super::reader::io_err;
 use super::{Episode, EpisodeError, EpisodeReader, Result};
 
@@ -90,9 +90,12 @@ impl Dataset {
         self.index.entries.is_empty()
     }
 
-    /// Entries of one split (`train` / `val`).
-    pub fn split<'a>(&'a self, split: &'a str) -> impl Iterator<Item = &'a IndexEntry> + 'a {
-        self.index.entries.iter().filter(move |e| e.split == split)
+    /// Entries of one split.
+    pub fn split(&self, split: Split) -> impl Iterator<Item = &IndexEntry> + '_ {
+        self.index
+            .entries
+            .iter()
+            .filter(move |e| e.split == split.as_str())
     }
 
     /// The reader of one of the dataset's files, opened on first use and

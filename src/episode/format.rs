@@ -120,14 +120,85 @@ pub fn formula_id(text: &str) -> String {
         .collect()
 }
 
-/// Train/validation split of a formula id: `val` when the first 8 hex digits,
-/// read as an integer, are divisible by 5 (20%), else `train`. Splitting by
-/// formula keeps every trajectory of one formula on one side.
+/// The side of the train/validation split a record is on, written `train`
+/// or `val` (the `split` field of records and index entries).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// Training records (80% of the formulas).
+    Train,
+    /// Validation records (20% of the formulas), the evaluation's task pool.
+    Val,
+}
+
+impl Split {
+    /// Both splits.
+    pub const ALL: [Split; 2] = [Split::Train, Split::Val];
+
+    /// The split of a formula id: `val` when the first 8 hex digits, read
+    /// as an integer, are divisible by 5 (20%), else `train`. Splitting by
+    /// formula keeps every trajectory of one formula on one side.
+    pub fn of(formula_id: &str) -> Split {
+        let head = formula_id.get(..8).unwrap_or(formula_id);
+        match u64::from_str_radix(head, 16) {
+            Ok(v) if v % 5 == 0 => Split::Val,
+            _ => Split::Train,
+        }
+    }
+
+    /// `train` or `val`, as the episode files write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+        }
+    }
+}
+
+impl std::fmt::Display for Split {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A split name that is neither `train` nor `val`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("split {0:?}: expected train or val")]
+pub struct UnknownSplit(pub String);
+
+impl std::str::FromStr for Split {
+    type Err = UnknownSplit;
+
+    fn from_str(s: &str) -> std::result::Result<Split, UnknownSplit> {
+        Split::ALL
+            .into_iter()
+            .find(|x| x.as_str() == s)
+            .ok_or_else(|| UnknownSplit(s.to_owned()))
+    }
+}
+
+/// Train/validation split of a formula id as the files write it
+/// ([`Split::of`]).
 pub fn split_of(formula_id: &str) -> &'static str {
-    let head = formula_id.get(..8).unwrap_or(formula_id);
-    match u64::from_str_radix(head, 16) {
-        Ok(v) if v % 5 == 0 => "val",
-        _ => "train",
+    Split::of(formula_id).as_str()
+}
+
+#[cfg(test)]
+mod split_tests {
+    use super::Split;
+
+    /// Every split parses back from its `Display`, serde writes the same
+    /// text, and other names are refused.
+    #[test]
+    fn split_names_round_trip() {
+        for s in Split::ALL {
+            assert_eq!(s.to_string().parse::<Split>(), Ok(s));
+            assert_eq!(serde_json::to_string(&s).ok(), Some(format!("\"{s}\"")));
+        }
+        assert_eq!(Split::Val.as_str(), "val");
+        assert!("validation".parse::<Split>().is_err());
+        assert_eq!(Split::of("0000000500000000"), Split::Val);
+        assert_eq!(Split::of("zz"), Split::Train);
     }
 }
 

@@ -10,7 +10,10 @@
 //!
 //! Principal types:
 //! - [`Dataset`]: opens a directory, reads `index.json`, random access by
-//!   entry or record index ([`Dataset::get`], [`Dataset::record`]).
+//!   entry or record index ([`Dataset::get`], [`Dataset::record`]), the
+//!   entries of a [`Split`] ([`Dataset::split`]).
+//! - [`Split`]: `train` / `val`, a record's side of the split by formula
+//!   ([`Split::of`]).
 //! - [`EpisodeReader`]: one MCAP file, read through its summary; reading a
 //!   record decompresses only the chunks of its time window.
 //! - [`Episode`]: one record: [`RecordMsg`] (task text and JSON, family,
@@ -51,6 +54,6 @@ pub use decoded::{Array, Demonstration, Episode, EpisodeImage};
 pub use error::{EpisodeError, Result};
 pub use format::{
     DatasetIndex, DemoMsg, Domain, FORMAT_VERSION, IndexEntry, NdArray, OLDEST_READ_VERSION,
-    RecordMsg, formula_id, readable_version, split_of,
+    RecordMsg, Split, UnknownSplit, formula_id, readable_version, split_of,
 };
 pub use reader::{EpisodeReader, FILE_METADATA, FileInfo};

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::{Kind, Tensor};
-use vtla::episode::{Dataset, Domain, Episode};
+use vtla::episode::{Dataset, Domain, Episode, Split};
 
 use crate::error::{LearnError, Result};
 use crate::tensor_io;
@@ -58,8 +58,8 @@ pub struct EpisodeTensors {
     pub records: Vec<u64>,
     /// Formula id per row.
     pub formula_ids: Vec<String>,
-    /// `train` / `val` per row.
-    pub splits: Vec<String>,
+    /// Split per row.
+    pub splits: Vec<Split>,
     /// Family code per row.
     pub families: Vec<u32>,
     /// `[R, N, 7]` f32.
@@ -95,6 +95,7 @@ struct Decoded {
     views: usize,
     ego: Vec<Vec<f32>>,
     traj: Vec<Vec<f32>>,
+    split: Split,
 }
 
 fn bad(dir: &Path, reason: String) -> LearnError {
@@ -371,14 +372,14 @@ impl EpisodeTensors {
     }
 
     /// Record rows of a split.
-    pub fn rows_of(&self, split: &str) -> Vec<i64> {
+    pub fn rows_of(&self, split: Split) -> Vec<i64> {
         (0..self.records.len() as i64)
             .filter(|&r| self.splits[r as usize] == split)
             .collect()
     }
 
     /// Demonstration rows whose record is in `split`.
-    pub fn demos_of(&self, split: &str) -> Vec<i64> {
+    pub fn demos_of(&self, split: Split) -> Vec<i64> {
         let rec: Vec<i64> = Vec::<i64>::try_from(&self.demo_record).unwrap_or_default();
         rec.iter()
             .enumerate()
@@ -429,6 +430,11 @@ fn decode(ep: &Episode, spec: &CacheSpec) -> std::result::Result<Decoded, String
     }
     let (ego, traj) =
         demo_arrays(ep, spec.domain).map_err(|e| format!("record {}: {e}", ep.index()))?;
+    let split = ep
+        .record
+        .split
+        .parse()
+        .map_err(|e| format!("record {}: {e}", ep.index()))?;
     Ok(Decoded {
         features: g.features.clone(),
         oracle,
@@ -439,6 +445,7 @@ fn decode(ep: &Episode, spec: &CacheSpec) -> std::result::Result<Decoded, String
         views: ep.record.views.len(),
         ego,
         traj,
+        split,
     })
 }
 
@@ -503,7 +510,7 @@ fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Resu
         }
         records.push(ep.index());
         formula_ids.push(ep.record.formula_id.clone());
-        splits.push(ep.record.split.clone());
+        splits.push(d.split);
         families.push(ep.record.family_code);
     }
     let m = demo_record.len() as i64;

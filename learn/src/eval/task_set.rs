@@ -149,7 +149,7 @@ pub fn select(
     sizes: SetSizes,
 ) -> Result<Vec<Task>, TaskSetError> {
     let domain = ds.index().domain;
-    let mut val: Vec<&IndexEntry> = ds.split("val").collect();
+    let mut val: Vec<&IndexEntry> = ds.split(vtla::episode::Split::Val).collect();
     val.sort_by_key(|e| e.record);
     let task = |e: &IndexEntry| Task {
         key: TaskKey {

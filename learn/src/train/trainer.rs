@@ -20,6 +20,7 @@ use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::{Device, Tensor};
+use vtla::episode::Split;
 
 use super::adam::Adam;
 use super::checkpoint;
@@ -364,8 +365,8 @@ pub fn train_with_cache(
         tch::set_num_threads(cfg.train.threads);
     }
     let id = dataset_id(&opts.data)?;
-    let train_demos = cache.demos_of("train");
-    let val_demos = cache.demos_of("val");
+    let train_demos = cache.demos_of(Split::Train);
+    let val_demos = cache.demos_of(Split::Val);
     if train_demos.is_empty() {
         return Err(LearnError::Dataset {
             path: opts.data.clone(),

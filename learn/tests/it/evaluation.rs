@@ -267,7 +267,7 @@ fn task_sets_are_fixed_disjoint_and_never_trained_on() {
     let id = dataset_id(data).unwrap();
     // The documented rule, applied by hand to the index: validation records
     // in record order, first record of each formula.
-    let mut val: Vec<_> = ds.split("val").collect();
+    let mut val: Vec<_> = ds.split(vtla::episode::Split::Val).collect();
     val.sort_by_key(|e| e.record);
     let mut seen = BTreeSet::new();
     let firsts: Vec<u64> = val
@@ -302,7 +302,10 @@ fn task_sets_are_fixed_disjoint_and_never_trained_on() {
     assert_eq!(all.len(), 2);
     assert_eq!(all[0], hold[0]);
     assert_eq!(all[1], tune[0]);
-    let train: BTreeSet<&str> = ds.split("train").map(|e| e.formula_id.as_str()).collect();
+    let train: BTreeSet<&str> = ds
+        .split(vtla::episode::Split::Train)
+        .map(|e| e.formula_id.as_str())
+        .collect();
     for t in &all {
         assert!(
             !train.contains(t.key.formula_id.as_str()),

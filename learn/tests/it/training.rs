@@ -92,12 +92,13 @@ fn overfitting_sixteen_records_learns_trajectories_that_satisfy_their_tasks() {
     cfg.model.unet_base = 32;
     let ds = Dataset::open(data).unwrap();
     let cache = EpisodeTensors::build(data, &cache_spec(&cfg), &|_, _| {}).unwrap();
-    let train_rows = cache.rows_of("train");
+    let train_rows = cache.rows_of(vtla::episode::Split::Train);
     assert!(train_rows.len() >= 8 && train_rows.len() < cache.records.len());
     let untrained = {
-        let train = cache
-            .traj
-            .index_select(0, &Tensor::from_slice(&cache.demos_of("train")));
+        let train = cache.traj.index_select(
+            0,
+            &Tensor::from_slice(&cache.demos_of(vtla::episode::Split::Train)),
+        );
         let norm = vtla_learn::data::Normaliser::fit(&train, cfg.data.norm_scale, false);
         let g = Policy::new(cfg.clone(), norm, Device::Cpu);
         successes(&g, &cache, &ds, 8, &train_rows)
