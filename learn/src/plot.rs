@@ -1,5 +1,5 @@
 //! PNG figures (plotters): loss curves of training runs (`metrics.jsonl`,
-//! one line per run), and the evaluation figures: Success@K curves with seed
+//! the trainer's [`MetricsRecord`] lines; one line per run), and the evaluation figures: Success@K curves with seed
 //! bands, per-family bars, AP-to-object attention matrices and attention
 //! heatmaps over the views.
 
@@ -8,6 +8,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::error::{LearnError, Result};
+use crate::train::metrics::{self, MetricsRecord};
 
 /// The step metrics of one run, read from its `metrics.jsonl`.
 #[derive(Debug, Default)]
@@ -21,29 +22,24 @@ pub struct Curves {
 }
 
 impl Curves {
-    /// Reads `RUN/metrics.jsonl`.
+    /// Reads `RUN/metrics.jsonl` ([`MetricsRecord`] lines).
     pub fn read(run: &Path) -> Result<Curves> {
-        let path = run.join("metrics.jsonl");
-        let text = std::fs::read_to_string(&path).map_err(|source| LearnError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let records = metrics::read_records(&run.join(metrics::METRICS_FILE))?;
         let mut c = Curves::default();
-        for (i, line) in text.lines().enumerate() {
-            let v: serde_json::Value = serde_json::from_str(line).map_err(|e| LearnError::Run {
-                path: path.clone(),
-                reason: format!("line {}: {e}", i + 1),
-            })?;
-            let step = v.get("step").and_then(|s| s.as_f64()).unwrap_or(0.0);
-            let get = |k: &str| v.get(k).and_then(|x| x.as_f64());
-            if let Some(f) = get("flow_loss") {
-                c.flow.push((step, f));
-            }
-            if let Some(g) = get("ground_loss").filter(|g| *g > 0.0) {
-                c.ground.push((step, g));
-            }
-            if let Some(f) = get("val_flow_loss") {
-                c.val.push((step, f));
+        for r in records {
+            match r {
+                MetricsRecord::Step(m) => {
+                    let step = m.step as f64;
+                    c.flow.push((step, m.flow_loss));
+                    if m.ground_loss > 0.0 {
+                        c.ground.push((step, m.ground_loss));
+                    }
+                }
+                // A pass without validation demonstrations has no loss.
+                MetricsRecord::Validation(e) if !e.val_flow_loss.is_nan() => {
+                    c.val.push((e.step as f64, e.val_flow_loss));
+                }
+                MetricsRecord::Validation(_) => {}
             }
         }
         Ok(c)

@@ -111,6 +111,13 @@ impl Policy {
             .collect()
     }
 
+    /// Whether variable `name` (a key of [`Self::vars`]) is one of the
+    /// U-Net's condition/time projections, the parameters a
+    /// condition/time-only stage (`adapt`) trains.
+    pub fn is_condition_time(&self, name: &str) -> bool {
+        self.model.unet.is_condition_time(&format!("model.{name}"))
+    }
+
     /// Copies checkpoint weights into the model (every variable must match
     /// in name and shape).
     pub fn load_weights(&mut self, ck: &Checkpoint, path: &Path) -> Result<()> {

@@ -76,6 +76,16 @@ pub fn write(
     write_atomic(path, &bytes)
 }
 
+/// Opens `path` for appending, creating it (the JSON-lines logs:
+/// `RUN/metrics.jsonl`, `OUT/tasks.jsonl`).
+pub fn open_append(path: &Path) -> Result<std::fs::File> {
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(crate::error::io(path))
+}
+
 /// Writes `bytes` to `path` through a temporary file beside it and a rename,
 /// so readers see the old file or the new one, never a part.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -49,6 +49,8 @@ pub struct ResidualTemporalBlock {
     block0: ConvBlock,
     block1: ConvBlock,
     emb: nn::Linear,
+    /// VarStore path of `emb` (a condition/time projection).
+    emb_path: String,
     residual: Option<nn::Conv1D>,
 }
 
@@ -58,6 +60,7 @@ impl ResidualTemporalBlock {
             block0: ConvBlock::new(&p / "block0", c_in, c_out, 5),
             block1: ConvBlock::new(&p / "block1", c_out, c_out, 5),
             emb: nn::linear(&p / "emb", emb_dim, c_out, Default::default()),
+            emb_path: path_name(&(&p / "emb")),
             residual: (c_in != c_out)
                 .then(|| nn::conv1d(&p / "residual", c_in, c_out, 1, Default::default())),
         }
@@ -171,6 +174,13 @@ pub struct TemporalUnet {
     final_block: ConvBlock,
     final_conv: nn::Conv1D,
     base: i64,
+    /// VarStore paths of the condition/time projections (tagged when built).
+    condition_time: Vec<String>,
+}
+
+/// The VarStore path of `p` (`a.b.c`), the prefix of its variables' names.
+fn path_name(p: &nn::Path<'_>) -> String {
+    p.components().collect::<Vec<_>>().join(".")
 }
 
 impl TemporalUnet {
@@ -190,7 +200,7 @@ impl TemporalUnet {
                 nn::linear(&q / "1", 4 * emb, emb, Default::default()),
             )
         };
-        let downs = pairs
+        let downs: Vec<Level> = pairs
             .iter()
             .enumerate()
             .map(|(i, &(c_in, c_out))| {
@@ -217,7 +227,7 @@ impl TemporalUnet {
             .collect();
         let mid = *widths.last().unwrap_or(&base);
         let first = widths.get(1).copied().unwrap_or(base);
-        let ups = pairs
+        let ups: Vec<Level> = pairs
             .iter()
             .skip(1)
             .rev()
@@ -242,25 +252,46 @@ impl TemporalUnet {
                 }
             })
             .collect();
+        // Built in this order (the initialisation draws follow it).
+        let time_mlp = mlp(&p / "time_mlp", emb);
+        let cond_mlp = mlp(&p / "cond_mlp", cond_dim);
+        let mid0 = ResidualTemporalBlock::new(&p / "mid0", mid, mid, emb);
+        let mid_attn = LinearAttention::new(&p / "mid_attn", mid);
+        let mid1 = ResidualTemporalBlock::new(&p / "mid1", mid, mid, emb);
+        let final_block = ConvBlock::new(&p / "final_block", first, first, 5);
+        let final_conv = nn::conv1d(&p / "final_conv", first, dim, 1, Default::default());
+        let mut condition_time = vec![path_name(&(&p / "time_mlp")), path_name(&(&p / "cond_mlp"))];
+        let levels = downs.iter().chain(&ups);
+        condition_time.extend(
+            levels
+                .flat_map(|l: &Level| [&l.res0, &l.res1])
+                .chain([&mid0, &mid1])
+                .map(|b| b.emb_path.clone()),
+        );
         TemporalUnet {
-            time_mlp: mlp(&p / "time_mlp", emb),
-            cond_mlp: mlp(&p / "cond_mlp", cond_dim),
+            time_mlp,
+            cond_mlp,
             downs,
-            mid0: ResidualTemporalBlock::new(&p / "mid0", mid, mid, emb),
-            mid_attn: LinearAttention::new(&p / "mid_attn", mid),
-            mid1: ResidualTemporalBlock::new(&p / "mid1", mid, mid, emb),
+            mid0,
+            mid_attn,
+            mid1,
             ups,
-            final_block: ConvBlock::new(&p / "final_block", first, first, 5),
-            final_conv: nn::conv1d(&p / "final_conv", first, dim, 1, Default::default()),
+            final_block,
+            final_conv,
             base,
+            condition_time,
         }
     }
 
-    /// Names (VarStore paths, prefix excluded) of the parameters that the
-    /// condition/time adaptation stage trains: the time and condition MLPs
-    /// and every block's embedding projection.
-    pub fn is_condition_time_param(name: &str) -> bool {
-        name.contains("time_mlp.") || name.contains("cond_mlp.") || name.contains(".emb.")
+    /// Whether the variable `name` (its full VarStore name) is one of the
+    /// parameters that the condition/time adaptation stage trains: the time
+    /// and condition MLPs and every block's embedding projection, tagged by
+    /// their paths when the U-Net was built.
+    pub fn is_condition_time(&self, name: &str) -> bool {
+        self.condition_time.iter().any(|m| {
+            name.strip_prefix(m.as_str())
+                .is_some_and(|rest| rest.starts_with('.'))
+        })
     }
 
     /// The velocity.

@@ -1,9 +1,9 @@
-//! Unit tests of the trainer's pure parts: the learning-rate schedule and the
-//! batch rows of a step.
+//! Unit tests of the schedule: the learning-rate schedule, the stage of a
+//! step and the batch rows of a step.
 
 use std::collections::BTreeSet;
 
-use super::{batch_rows, cosine_lr};
+use super::{batch_rows, cosine_lr, stage_at};
 
 /// The cosine schedule at its ends, its middle and a quarter (closed forms:
 /// `lo + (hi - lo) (1 + cos(pi x)) / 2`, x = k / (n - 1)).
@@ -46,4 +46,17 @@ fn batch_rows_walk_per_epoch_permutations() {
         .flat_map(|step| batch_rows(&demos, 2, 8, step, &mut None))
         .collect();
     assert_ne!(other, seq);
+}
+
+/// Global steps walk the stages in order; the last stage takes any step
+/// past the end.
+#[test]
+fn stage_at_walks_the_stages() {
+    let lens = [3, 1, 2];
+    let got: Vec<(usize, u64)> = (0..7).map(|s| stage_at(&lens, s)).collect();
+    assert_eq!(
+        got,
+        [(0, 0), (0, 1), (0, 2), (1, 0), (2, 0), (2, 1), (2, 2)]
+    );
+    assert_eq!(stage_at(&[5], 9), (0, 9));
 }
