@@ -225,7 +225,8 @@ impl Policy {
     }
 }
 
-/// The Panda rows `[k, T, 14]` = `[q_{t+1}, u_t]` of generated controls
+/// The Panda rows `[k, T, 14]` = `[q_{t+1}, u_t]` (the
+/// [`crate::data::TrajectoryLayout`]) of generated controls
 /// `u` `[k, T, 7]` (dataset units) from the start `q0` `[1, 7]` or `[7]`:
 /// `u` clamped to `|u| <= PANDA_MAX_CONTROL` (bounded by construction),
 /// `q_{t+1} = q_t + u_t dt` summed in `f64` from `q_0`, returned as `f32`.
@@ -235,7 +236,9 @@ pub fn integrate_controls(u: &Tensor, q0: &Tensor) -> Tensor {
     let u = u
         .to_kind(Kind::Double)
         .clamp(-PANDA_MAX_CONTROL, PANDA_MAX_CONTROL); // [k, T, 7]
-    let q0 = q0.to_kind(Kind::Double).reshape([1, 1, 7]); // [1, 1, 7]
+    let q0 = q0
+        .to_kind(Kind::Double)
+        .reshape([1, 1, crate::data::layout::PANDA.state_width() as i64]); // [1, 1, 7]
     let q = q0 + (&u * PANDA_DT).cumsum(1, Kind::Double); // [k, T, 7]
     Tensor::cat(&[q, u], 2).to_kind(Kind::Float) // [k, T, 14]
 }

@@ -9,7 +9,8 @@ use clap::{Args, Parser, Subcommand};
 use vtla::episode::Dataset;
 use vtla_learn::cli::{self, Progress};
 use vtla_learn::config::{ModelKind, Preset, RunConfig};
-use vtla_learn::data::EpisodeTensors;
+use vtla_learn::data::layout::PANDA;
+use vtla_learn::data::{EpisodeTensors, TrajectoryLayout};
 use vtla_learn::train::{self, Event, TrainOptions, cache_spec};
 use vtla_learn::{DeviceChoice, Policy};
 
@@ -341,9 +342,9 @@ fn sample(a: &SampleArgs) -> Result<()> {
                 .map(|r| r.iter().map(|&v| v as f64).collect())
                 .collect();
             if let Some(p) = &projector {
-                let start: [f64; 7] = std::array::from_fn(|j| ego_v[j] as f64);
-                let raw: Vec<[f64; 7]> =
-                    rows.iter().map(|r| std::array::from_fn(|j| r[j])).collect();
+                let start: [f64; 7] =
+                    std::array::from_fn(|j| ego_v.get(j).map_or(0.0, |&v| f64::from(v)));
+                let raw: Vec<[f64; 7]> = rows.iter().map(|r| PANDA.state_array(r)).collect();
                 let m = p.project(&start, &raw);
                 for (t, r) in rows.iter_mut().enumerate() {
                     *r = m.q[t + 1].iter().chain(&m.u[t]).copied().collect();
@@ -352,12 +353,13 @@ fn sample(a: &SampleArgs) -> Result<()> {
             rows
         })
         .collect();
+    let words = TrajectoryLayout::of(g.config.domain).description;
     let layout = match (g.config.domain, a.raw) {
         (vtla::episode::Domain::Panda, false) => {
-            "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego; projected: q_{t+1} = q_t + u_t dt, |u| <= 1, joint limits"
+            format!("{words}; projected: q_{{t+1}} = q_t + u_t dt, |u| <= 1, joint limits")
         }
-        (vtla::episode::Domain::Panda, true) => "row t = [q_{t+1} (7), u_t (7)]; q_0 = ego; raw",
-        (vtla::episode::Domain::Antmaze, _) => "row t = [x_t, y_t, a_t (8)]",
+        (vtla::episode::Domain::Panda, true) => format!("{words}; raw"),
+        (vtla::episode::Domain::Antmaze, _) => words.to_owned(),
     };
     let doc = serde_json::json!({
         "record": a.record,

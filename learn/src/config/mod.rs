@@ -37,6 +37,7 @@
 use serde::{Deserialize, Serialize};
 use vtla::episode::Domain;
 
+use crate::data::TrajectoryLayout;
 use crate::error::{LearnError, Result};
 
 /// Which model: the paper's, or one of its two baselines.
@@ -255,12 +256,10 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Trajectory layout of a domain: (horizon, channels, ego width).
+/// Trajectory layout of a domain: (horizon, channels, ego width), from its
+/// [`TrajectoryLayout`].
 pub fn domain_shape(domain: Domain) -> (i64, i64, i64) {
-    match domain {
-        Domain::Panda => (64, 14, 7),
-        Domain::Antmaze => (512, 10, 29),
-    }
+    TrajectoryLayout::of(domain).shape()
 }
 
 impl RunConfig {

@@ -83,10 +83,14 @@ impl Batch {
 
 /// The channels of cached trajectories `traj` `[M, T, D]` the model
 /// generates under `plan`: all of them, or (Panda controls) the controls
-/// `u_t`, channels 7..14 of `[q_{t+1}, u_t]`.
+/// `u_t`, the control channels of the Panda [`super::TrajectoryLayout`]
+/// `[q_{t+1}, u_t]`.
 pub fn plan_traj(traj: &Tensor, plan: Plan) -> Tensor {
     match plan {
         Plan::States => traj.shallow_clone(),
-        Plan::Controls => traj.narrow(2, 7, 7).contiguous(),
+        Plan::Controls => {
+            let u = &super::layout::PANDA.control;
+            traj.narrow(2, u.start as i64, u.len() as i64).contiguous()
+        }
     }
 }

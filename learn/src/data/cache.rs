@@ -12,12 +12,9 @@
 //! features, adjacency, node mask, the object id of each object-referenced
 //! predicate node, per object the view-major token set `R_k` of the model's
 //! grid, and the images. Per demonstration (`M` rows): its record row, the
-//! initial ego state and the raw trajectory:
-//! - Panda `[64, 14]`: row `t` = `[q_{t+1}, u_t]`, the state reached by
-//!   applying `u_t` for one step; `q_0` is the condition (`ego`), so the 65
-//!   states of an episode are `q_0` followed by the 64 generated `q`.
-//! - AntMaze `[512, 10]`: row `t` = `[xy_t, a_t]` (the episodes' `xy` and
-//!   `actions` rows); `ego` = the 29-d observation at step 0.
+//! initial ego state and the raw trajectory in the domain's
+//! [`TrajectoryLayout`] (Panda `[64, 14]` rows `[q_{t+1}, u_t]`, AntMaze
+//! `[512, 10]` rows `[x_t, y_t, a_t]`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -28,6 +25,7 @@ use sha2::{Digest, Sha256};
 use tch::{Kind, Tensor};
 use vtla::episode::{Dataset, Domain, Episode, Split};
 
+use super::TrajectoryLayout;
 use crate::error::{LearnError, Result};
 use crate::tensor_io;
 
@@ -110,6 +108,7 @@ pub type DemoArrays = (Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 /// Trajectory rows and ego state of each demonstration of an episode.
 pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoArrays> {
+    let layout = TrajectoryLayout::of(domain);
     let mut ego = Vec::with_capacity(ep.demos.len());
     let mut traj = Vec::with_capacity(ep.demos.len());
     for d in &ep.demos {
@@ -122,7 +121,8 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
                         .map(|r| r.iter().map(|&v| v as f32).collect())
                         .unwrap_or_default(),
                 );
-                let mut t = Vec::with_capacity(64 * 14);
+                // Row t = [q_{t+1}, u_t].
+                let mut t = Vec::with_capacity(layout.len());
                 for (k, uk) in u.iter().enumerate() {
                     let qn = q.get(k + 1).unwrap_or(&q[q.len() - 1]);
                     t.extend(qn.iter().chain(uk.iter()).map(|&v| v as f32));
@@ -145,7 +145,8 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
                         .map(|r| r.iter().map(|&v| v as f32).collect())
                         .unwrap_or_default(),
                 );
-                let mut t = Vec::with_capacity(512 * 10);
+                // Row t = [x_t, y_t, a_t].
+                let mut t = Vec::with_capacity(layout.len());
                 for (p, ak) in xy.iter().zip(&a) {
                     t.extend(p.iter().chain(ak.iter()).map(|&v| v as f32));
                 }
@@ -515,7 +516,7 @@ fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Resu
     }
     let m = demo_record.len() as i64;
     let (r64, n64) = (r as i64, n as i64);
-    let (t, dd, e) = crate::config::domain_shape(spec.domain);
+    let (t, dd, e) = TrajectoryLayout::of(spec.domain).shape();
     let f32s = |v: &[f32], shape: &[i64]| Tensor::from_slice(v).reshape(shape);
     if traj.len() as i64 != m * t * dd || ego.len() as i64 != m * e {
         return Err(bad(

@@ -5,14 +5,17 @@
 //!   sets and demonstrations as dense CPU tensors, cached beside the dataset.
 //! - [`Normaliser`]: min-max scaling of trajectories to `[-s, s]`.
 //! - [`Batch`]: the model inputs of a set of demonstrations on a device.
+//! - [`TrajectoryLayout`]: the row layout of each domain's trajectories.
 //!
 //! Data flow: `Dataset` (vtla::episode) -> [`EpisodeTensors`] -> [`Batch`] ->
 //! `crate::model`.
 
 mod batch;
 mod cache;
+pub mod layout;
 mod normaliser;
 
 pub use batch::{Batch, condition_input, grounding_targets, plan_traj};
 pub use cache::{CacheSpec, DemoArrays, EpisodeTensors, demo_arrays, view_image, view_images};
+pub use layout::TrajectoryLayout;
 pub use normaliser::Normaliser;

@@ -23,6 +23,7 @@ use vtla_sim::antmaze::{
     Execution, FollowerParams, GaitParams, TrackParams, track_path, wall_crossing,
 };
 
+use crate::data::layout::{ANTMAZE, PANDA};
 use crate::error::{LearnError, Result};
 
 /// Scores candidates of one domain.
@@ -120,38 +121,34 @@ impl TaskScorer {
     pub fn prepare(&self, task: &ScoredTask<'_>, rows: &[f32]) -> Vec<f64> {
         let mut out: Vec<f64> = rows.iter().map(|&v| v as f64).collect();
         if let (Domain::Panda, Some(p), false) = (self.domain, &self.panda, self.raw) {
-            let raw: Vec<[f64; 7]> = out
-                .chunks_exact(14)
-                .map(|r| std::array::from_fn(|j| r[j]))
-                .collect();
+            let raw: Vec<[f64; 7]> = PANDA.rows(&out).map(|r| PANDA.state_array(r)).collect();
             let m = p.project(&Self::panda_start(task.ego), &raw);
-            for (t, r) in out.chunks_exact_mut(14).enumerate() {
-                r[..7].copy_from_slice(&m.q[t + 1]);
-                r[7..].copy_from_slice(&m.u[t]);
+            for (t, r) in out.chunks_exact_mut(PANDA.channels).enumerate() {
+                r[PANDA.state.clone()].copy_from_slice(&m.q[t + 1]);
+                r[PANDA.control.clone()].copy_from_slice(&m.u[t]);
             }
         }
         out
     }
 
-    /// The joint path `q_0 ..= q_64` of a Panda candidate (`rows` of 14):
-    /// the task's start `q_0` (from `ego`) and the generated states.
+    /// The joint path `q_0 ..= q_64` of a Panda candidate (rows in the
+    /// [`PANDA`] layout): the task's start `q_0` (from `ego`) and the
+    /// generated states.
     pub fn panda_states(ego: &[f32], rows: &[f64]) -> Vec<[f64; 7]> {
-        let mut q = Vec::with_capacity(rows.len() / 14 + 1);
+        let mut q = Vec::with_capacity(rows.len() / PANDA.channels + 1);
         q.push(Self::panda_start(ego));
-        q.extend(rows.chunks_exact(14).map(|r| std::array::from_fn(|j| r[j])));
+        q.extend(PANDA.rows(rows).map(|r| PANDA.state_array(r)));
         q
     }
 
-    /// The controls `u_0 .. u_63` of a Panda candidate (`rows` of 14).
+    /// The controls `u_0 .. u_63` of a Panda candidate ([`PANDA`] rows).
     pub fn panda_controls(rows: &[f64]) -> Vec<[f64; 7]> {
-        rows.chunks_exact(14)
-            .map(|r| std::array::from_fn(|j| r[7 + j]))
-            .collect()
+        PANDA.rows(rows).map(|r| PANDA.control_array(r)).collect()
     }
 
-    /// The xy path of an AntMaze candidate (`rows` of 10).
+    /// The xy path of an AntMaze candidate ([`ANTMAZE`] rows).
     pub fn antmaze_path(rows: &[f64]) -> Vec<[f64; 2]> {
-        rows.chunks_exact(10).map(|r| [r[0], r[1]]).collect()
+        ANTMAZE.rows(rows).map(|r| ANTMAZE.state_array(r)).collect()
     }
 
     /// Exact robustness at t = 0 of one candidate (`rows`: its `[T * D]`
