@@ -207,7 +207,7 @@ pub fn write_outputs(
     write_scene_episode(
         &mcap,
         scene,
-        &[run_palette(g)?],
+        &[run_palette(g)],
         g.config.data.image_size,
         seed,
         demos(scene, &planned.ego, &plans),

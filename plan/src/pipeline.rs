@@ -12,7 +12,7 @@ use vtla_datagen::scene_file::{Scene, SceneDemos, write_scene_episode};
 use vtla_learn::Policy;
 use vtla_learn::eval::{Intervention, ScoredTask, TaskScorer, Verdict, model_input};
 
-use crate::error::{PlanError, Result};
+use crate::error::Result;
 
 /// What to plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,15 +138,8 @@ impl Planned {
 }
 
 /// The palette a run's images are in (its `data.palette`).
-pub fn run_palette(g: &Policy) -> Result<Palette> {
-    g.config
-        .data
-        .palette
-        .parse()
-        .map_err(|e: vtla::palette::ParsePaletteError| PlanError::Run {
-            path: "run config".into(),
-            reason: format!("data.palette: {e}"),
-        })
+pub fn run_palette(g: &Policy) -> Palette {
+    g.config.data.palette
 }
 
 /// Renders the scene for the model: written by the dataset's episode
@@ -156,7 +149,7 @@ fn scene_episode(g: &Policy, scene: &Scene, seed: u64, scratch: &Path) -> Result
     write_scene_episode(
         &path,
         scene,
-        &[run_palette(g)?],
+        &[run_palette(g)],
         g.config.data.image_size,
         seed,
         SceneDemos::start_state(scene),

@@ -36,6 +36,7 @@
 
 use serde::{Deserialize, Serialize};
 use vtla::episode::Domain;
+use vtla::palette::Palette;
 
 use crate::data::TrajectoryLayout;
 use crate::error::{LearnError, Result};
@@ -148,7 +149,7 @@ impl ModelConfig {
 #[serde(deny_unknown_fields)]
 pub struct DataConfig {
     /// Palette of the images the model sees (default: unique).
-    pub palette: String,
+    pub palette: Palette,
     /// Image side the cache stores and the model reads (default: 128 Panda, 64 AntMaze;
     /// episodes rendered at another size are resized with a triangle filter).
     pub image_size: u32,
@@ -314,7 +315,7 @@ impl RunConfig {
                 oracle_normalize: !panda,
             },
             data: DataConfig {
-                palette: "unique".into(),
+                palette: Palette::Unique,
                 image_size: if panda { 128 } else { 64 },
                 norm_scale: if panda { 0.9 } else { 2.5 },
                 norm_per_step: !panda,

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::{Kind, Tensor};
 use vtla::episode::{Dataset, Domain, Episode, Split};
+use vtla::palette::Palette;
 
 use super::TrajectoryLayout;
 use crate::error::{LearnError, Result};
@@ -39,7 +40,7 @@ pub struct CacheSpec {
     /// Image side.
     pub image_size: u32,
     /// Palette.
-    pub palette: String,
+    pub palette: Palette,
     /// Object ids `0..max_objects`.
     pub max_objects: i64,
 }
@@ -163,9 +164,9 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
 pub fn view_image<'e>(
     ep: &'e Episode,
     view: &str,
-    palette: &str,
+    palette: Palette,
 ) -> std::result::Result<&'e vtla::episode::EpisodeImage, String> {
-    ep.image(view, palette)
+    ep.image(view, palette.name())
         .or_else(|| ep.image(view, "none"))
         .ok_or_else(|| {
             let have: Vec<&str> = ep
@@ -187,7 +188,11 @@ pub fn view_image<'e>(
 }
 
 /// The images of an episode's views in view order, `[C, 3, S, S]` u8 bytes.
-pub fn view_images(ep: &Episode, palette: &str, size: u32) -> std::result::Result<Vec<u8>, String> {
+pub fn view_images(
+    ep: &Episode,
+    palette: Palette,
+    size: u32,
+) -> std::result::Result<Vec<u8>, String> {
     let mut out = Vec::new();
     for v in &ep.record.views {
         let img = view_image(ep, &v.name, palette)?;
@@ -442,7 +447,7 @@ fn decode(ep: &Episode, spec: &CacheSpec) -> std::result::Result<Decoded, String
         edges: g.edges.clone(),
         node_object: g.object_nodes.clone(),
         tokens,
-        images: view_images(ep, &spec.palette, spec.image_size)?,
+        images: view_images(ep, spec.palette, spec.image_size)?,
         views: ep.record.views.len(),
         ego,
         traj,

@@ -365,7 +365,7 @@ pub fn audit_task(g: &Policy, ep: &Episode, task: &Task) -> Result<TaskGrounding
         Intervention::IdSwap,
         &mut swapped_ep,
         0,
-        &g.config.data.palette,
+        g.config.data.palette,
         None,
     )
     .map_err(|e| LearnError::Dataset {

@@ -163,7 +163,7 @@ impl GroundingReport<'_> {
                 .views
                 .iter()
                 .map(|v| {
-                    let img = crate::data::view_image(&ep, &v.name, &g.config.data.palette)
+                    let img = crate::data::view_image(&ep, &v.name, g.config.data.palette)
                         .map_err(|reason| LearnError::Dataset {
                             path: self.data.to_owned(),
                             reason,

@@ -29,6 +29,7 @@ use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use vtla::episode::format::GraphMsg;
 use vtla::episode::{Domain, Episode};
+use vtla::palette::Palette;
 use vtla::stl::TaskGraph;
 
 /// An evaluation-time intervention.
@@ -166,7 +167,7 @@ pub trait ViewRenderer {
     fn render(
         &mut self,
         ep: &Episode,
-        palette: &str,
+        palette: Palette,
         relabel: &BTreeMap<u32, u32>,
     ) -> Result<Vec<Vec<u8>>, String>;
 }
@@ -176,11 +177,11 @@ impl ViewRenderer for vtla_sim::render::EpisodeViews {
     fn render(
         &mut self,
         ep: &Episode,
-        palette: &str,
+        palette: Palette,
         relabel: &BTreeMap<u32, u32>,
     ) -> Result<Vec<Vec<u8>>, String> {
-        let p: vtla::palette::Palette = palette.parse().map_err(|e| format!("{e}"))?;
-        self.render_png(ep, p, relabel).map_err(|e| e.to_string())
+        self.render_png(ep, palette, relabel)
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -273,7 +274,7 @@ pub fn apply<'r>(
     iv: Intervention,
     ep: &mut Episode,
     seed: u64,
-    palette: &str,
+    palette: Palette,
     renderer: Option<&mut (dyn ViewRenderer + 'r)>,
 ) -> Result<Applied, InterventionError> {
     let record = ep.index();
@@ -335,7 +336,7 @@ pub fn apply<'r>(
                             .iter()
                             .position(|i| &i.view == view && i.palette == p)
                     };
-                    let k = at(palette).or_else(|| at("none")).ok_or_else(|| {
+                    let k = at(palette.name()).or_else(|| at("none")).ok_or_else(|| {
                         InterventionError::Render {
                             record,
                             reason: crate::data::view_image(ep, view, palette)

@@ -481,7 +481,7 @@ pub fn model_input<'r>(
     let cspec = cache_spec(&g.config);
     let mut ep = ep.clone();
     let applied =
-        intervention::apply(iv, &mut ep, seed, &cspec.palette, renderer).map_err(|e| {
+        intervention::apply(iv, &mut ep, seed, cspec.palette, renderer).map_err(|e| {
             LearnError::Dataset {
                 path: ep.file.clone(),
                 reason: e.to_string(),

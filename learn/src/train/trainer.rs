@@ -83,7 +83,7 @@ pub fn cache_spec(cfg: &RunConfig) -> CacheSpec {
         domain: cfg.domain,
         grid: cfg.model.grid,
         image_size: cfg.data.image_size,
-        palette: cfg.data.palette.clone(),
+        palette: cfg.data.palette,
         max_objects: cfg.model.max_objects,
     }
 }

@@ -64,10 +64,10 @@ fn a_missing_palette_is_an_error_naming_what_the_view_has() {
     let ep = ds.record(ds.entries()[0].record).unwrap();
     // The map view has no identity colours ("none") and serves every palette.
     let map = &ep.record.views[0].name;
-    assert!(vtla_learn::data::view_image(&ep, map, "legacy").is_ok());
+    assert!(vtla_learn::data::view_image(&ep, map, vtla::palette::Palette::Legacy).is_ok());
     let targets = &ep.record.views[1].name;
-    let e = vtla_learn::data::view_image(&ep, targets, "legacy").unwrap_err();
+    let e = vtla_learn::data::view_image(&ep, targets, vtla::palette::Palette::Legacy).unwrap_err();
     assert!(e.contains("has no legacy image (it has: unique)"), "{e}");
-    let e = vtla_learn::data::view_images(&ep, "legacy", 16).unwrap_err();
+    let e = vtla_learn::data::view_images(&ep, vtla::palette::Palette::Legacy, 16).unwrap_err();
     assert!(e.contains(targets), "{e}");
 }
