@@ -80,6 +80,16 @@ pub enum LearnError {
         /// The last checkpoint with finite weights (or why there is none).
         checkpoint: String,
     },
+    /// An evaluation-time intervention could not be applied to an episode
+    /// (the record's graph, a missing renderer, re-rendering).
+    #[error(transparent)]
+    Intervention(#[from] crate::eval::intervention::InterventionError),
+    /// The dataset cannot supply the task set asked for.
+    #[error(transparent)]
+    TaskSet(#[from] crate::eval::TaskSetError),
+    /// Two evaluations cannot be paired.
+    #[error(transparent)]
+    Compare(#[from] crate::eval::CompareError),
     /// libtorch reported an error.
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
@@ -108,6 +118,9 @@ impl LearnError {
                 | LearnError::Evaluation { .. }
                 | LearnError::Checkpoint { .. }
                 | LearnError::Episode(_)
+                | LearnError::Intervention(_)
+                | LearnError::TaskSet(_)
+                | LearnError::Compare(_)
         )
     }
 }

@@ -29,7 +29,7 @@ pub mod train;
 
 pub use device::{CudaState, DeviceChoice, DeviceError, cuda_state};
 pub use error::{LearnError, Result};
-pub use policy::{Draws, Policy, integrate_controls, mix, with_torch_seed};
+pub use policy::{Draws, EpisodeInput, Policy, integrate_controls, mix, with_torch_seed};
 
 /// Git revision this crate was built from (`unknown` outside a checkout).
 pub const GIT_REVISION: &str = env!("VTLA_GIT_REVISION");

@@ -14,10 +14,21 @@ use std::path::Path;
 use tch::{Device, Kind, Tensor, nn};
 
 use crate::config::{Plan, RunConfig};
-use crate::data::{EpisodeTensors, Normaliser, condition_input};
+use crate::data::{EpisodeTensors, Normaliser, row_input};
 use crate::error::{LearnError, Result};
 use crate::model::{ConditionInput, FlowModel};
 use crate::train::checkpoint::{self, Checkpoint};
+
+/// One episode as model input ([`Policy::episode_input`]).
+#[derive(Debug)]
+pub struct EpisodeInput {
+    /// The episode decoded as the model's cache would hold it (one row).
+    pub tensors: EpisodeTensors,
+    /// Its initial ego state, `[e]` on the CPU.
+    pub ego: Tensor,
+    /// The one-row condition on the model's device.
+    pub input: ConditionInput,
+}
 
 /// A model ready to train or sample.
 #[derive(Debug)]
@@ -164,6 +175,21 @@ impl Policy {
         Ok((g, ck))
     }
 
+    /// The episode `ep` as this model's input: decoded with the run's
+    /// [`crate::data::CacheSpec`] (grid, image size, palette) into one row,
+    /// the condition of that row with the episode's first initial state.
+    pub fn episode_input(&self, ep: vtla::episode::Episode) -> Result<EpisodeInput> {
+        let spec = crate::train::cache_spec(&self.config);
+        let tensors = EpisodeTensors::from_episodes(vec![ep], &spec)?;
+        let ego = tensors.ego.get(0);
+        let input = row_input(&tensors, 0, &ego, self.vs.device());
+        Ok(EpisodeInput {
+            tensors,
+            ego,
+            input,
+        })
+    }
+
     /// `k` candidate trajectories for record row `row` of `cache` with the
     /// initial state `ego` `[e]`, in the dataset's units, `[k, T, D]`; see
     /// [`Self::sample_input`].
@@ -176,8 +202,7 @@ impl Policy {
         seed: u64,
         steps: i64,
     ) -> Tensor {
-        let rows = Tensor::from_slice(&[row]);
-        let one = condition_input(cache, &rows, &ego.reshape([1, -1]), self.vs.device());
+        let one = row_input(cache, row, ego, self.vs.device());
         self.sample_input(&one, k, seed, steps)
     }
 
@@ -236,9 +261,9 @@ pub fn integrate_controls(u: &Tensor, q0: &Tensor) -> Tensor {
     let u = u
         .to_kind(Kind::Double)
         .clamp(-PANDA_MAX_CONTROL, PANDA_MAX_CONTROL); // [k, T, 7]
-    let q0 = q0
-        .to_kind(Kind::Double)
-        .reshape([1, 1, crate::data::layout::PANDA.state_width() as i64]); // [1, 1, 7]
+    let q0 =
+        q0.to_kind(Kind::Double)
+            .reshape([1, 1, crate::data::layout::PANDA.state_width() as i64]); // [1, 1, 7]
     let q = q0 + (&u * PANDA_DT).cumsum(1, Kind::Double); // [k, T, 7]
     Tensor::cat(&[q, u], 2).to_kind(Kind::Float) // [k, T, 14]
 }

@@ -37,6 +37,19 @@ pub fn condition_input(
     }
 }
 
+/// The one-row condition input of record row `row` of `cache` with the
+/// initial ego state `ego` (`[e]` or `[1, e]`) on `device`: the one way a
+/// single record becomes model input ([`crate::Policy::episode_input`] for
+/// an episode, [`crate::Policy::sample`] for a cached row).
+pub fn row_input(cache: &EpisodeTensors, row: i64, ego: &Tensor, device: Device) -> ConditionInput {
+    condition_input(
+        cache,
+        &Tensor::from_slice(&[row]),
+        &ego.reshape([1, -1]),
+        device,
+    )
+}
+
 /// Grounding targets of record rows `rows`: `[B, N, L]`, row `i` of sample
 /// `b` = the token set of the node's object (zeros for nodes without one).
 pub fn grounding_targets(cache: &EpisodeTensors, rows: &Tensor, device: Device) -> Tensor {

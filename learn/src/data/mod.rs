@@ -15,7 +15,7 @@ mod cache;
 pub mod layout;
 mod normaliser;
 
-pub use batch::{Batch, condition_input, grounding_targets, plan_traj};
+pub use batch::{Batch, condition_input, grounding_targets, plan_traj, row_input};
 pub use cache::{CacheSpec, DemoArrays, EpisodeTensors, demo_arrays, view_image, view_images};
 pub use layout::TrajectoryLayout;
 pub use normaliser::Normaliser;

@@ -10,9 +10,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::stats::{Interval, RESAMPLES, bootstrap, sign_flip_p};
-use super::success::{TaskResult, read_results, read_spec};
+use super::store::{TaskResult, read_results, read_spec};
 use super::task_set::TaskKey;
-use crate::error::{LearnError, Result};
+use crate::error::Result;
 
 /// The paired effect at one budget, in percentage points.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -235,10 +235,7 @@ pub fn compare(a: &Path, b: &Path, strict: bool) -> Result<Comparison> {
     let (lb, rb, kb) = load(b)?;
     let la = format!("{la} [{}]", a.display());
     let lb = format!("{lb} [{}]", b.display());
-    paired((&la, &ra, &ka), (&lb, &rb, &kb), strict).map_err(|e| LearnError::Evaluation {
-        path: a.to_owned(),
-        reason: e.to_string(),
-    })
+    Ok(paired((&la, &ra, &ka), (&lb, &rb, &kb), strict)?)
 }
 
 impl Comparison {

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use vtla::episode::Dataset;
 
-use super::grounding_audit::{MetricSummary, TaskGrounding, attention_maps, paired, summarise};
+use super::grounding::{MetricSummary, TaskGrounding, attention_maps, paired, summarise};
 use super::task_set::TaskSet;
 use crate::Policy;
 use crate::error::{LearnError, Result};

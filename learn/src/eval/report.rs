@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use super::compare::{Comparison, compare};
-use super::success::{read_results, read_spec};
+use super::store::{read_results, read_spec};
 use super::summary::{Summary, missing_pairs};
 use crate::error::{LearnError, Result};
 

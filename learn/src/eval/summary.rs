@@ -14,7 +14,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::stats::{mean, sample_std};
-use super::success::{EvalSpec, TaskResult};
+use super::store::{EvalSpec, TaskResult};
 use crate::error::{LearnError, Result};
 
 /// Family names by code (the episodes' `family_code`).
