@@ -36,7 +36,9 @@
 
 use serde::{Deserialize, Serialize};
 use vtla::episode::Domain;
+use vtla::palette::Palette;
 
+use crate::data::TrajectoryLayout;
 use crate::error::{LearnError, Result};
 
 /// Which model: the paper's, or one of its two baselines.
@@ -147,7 +149,7 @@ impl ModelConfig {
 #[serde(deny_unknown_fields)]
 pub struct DataConfig {
     /// Palette of the images the model sees (default: unique).
-    pub palette: String,
+    pub palette: Palette,
     /// Image side the cache stores and the model reads (default: 128 Panda, 64 AntMaze;
     /// episodes rendered at another size are resized with a triangle filter).
     pub image_size: u32,
@@ -268,12 +270,10 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-/// Trajectory layout of a domain: (horizon, channels, ego width).
+/// Trajectory layout of a domain: (horizon, channels, ego width), from its
+/// [`TrajectoryLayout`].
 pub fn domain_shape(domain: Domain) -> (i64, i64, i64) {
-    match domain {
-        Domain::Panda => (64, 14, 7),
-        Domain::Antmaze => (512, 10, 29),
-    }
+    TrajectoryLayout::of(domain).shape()
 }
 
 impl RunConfig {
@@ -328,7 +328,7 @@ impl RunConfig {
                 oracle_normalize: !panda,
             },
             data: DataConfig {
-                palette: "unique".into(),
+                palette: Palette::Unique,
                 image_size: if panda { 128 } else { 64 },
                 norm_scale: if panda { 0.9 } else { 2.5 },
                 norm_per_step: !panda,

@@ -37,6 +37,19 @@ pub fn condition_input(
     }
 }
 
+/// The one-row condition input of record row `row` of `cache` with the
+/// initial ego state `ego` (`[e]` or `[1, e]`) on `device`: the one way a
+/// single record becomes model input ([`crate::Policy::episode_input`] for
+/// an episode, [`crate::Policy::sample`] for a cached row).
+pub fn row_input(cache: &EpisodeTensors, row: i64, ego: &Tensor, device: Device) -> ConditionInput {
+    condition_input(
+        cache,
+        &Tensor::from_slice(&[row]),
+        &ego.reshape([1, -1]),
+        device,
+    )
+}
+
 /// Grounding targets of record rows `rows`: `[B, N, L]`, row `i` of sample
 /// `b` = the token set of the node's object (zeros for nodes without one).
 pub fn grounding_targets(cache: &EpisodeTensors, rows: &Tensor, device: Device) -> Tensor {
@@ -83,10 +96,14 @@ impl Batch {
 
 /// The channels of cached trajectories `traj` `[M, T, D]` the model
 /// generates under `plan`: all of them, or (Panda controls) the controls
-/// `u_t`, channels 7..14 of `[q_{t+1}, u_t]`.
+/// `u_t`, the control channels of the Panda [`super::TrajectoryLayout`]
+/// `[q_{t+1}, u_t]`.
 pub fn plan_traj(traj: &Tensor, plan: Plan) -> Tensor {
     match plan {
         Plan::States => traj.shallow_clone(),
-        Plan::Controls => traj.narrow(2, 7, 7).contiguous(),
+        Plan::Controls => {
+            let u = &super::layout::PANDA.control;
+            traj.narrow(2, u.start as i64, u.len() as i64).contiguous()
+        }
     }
 }

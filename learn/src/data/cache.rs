@@ -12,12 +12,9 @@
 //! features, adjacency, node mask, the object id of each object-referenced
 //! predicate node, per object the view-major token set `R_k` of the model's
 //! grid, and the images. Per demonstration (`M` rows): its record row, the
-//! initial ego state and the raw trajectory:
-//! - Panda `[64, 14]`: row `t` = `[q_{t+1}, u_t]`, the state reached by
-//!   applying `u_t` for one step; `q_0` is the condition (`ego`), so the 65
-//!   states of an episode are `q_0` followed by the 64 generated `q`.
-//! - AntMaze `[512, 10]`: row `t` = `[xy_t, a_t]` (the episodes' `xy` and
-//!   `actions` rows); `ego` = the 29-d observation at step 0.
+//! initial ego state and the raw trajectory in the domain's
+//! [`TrajectoryLayout`] (Panda `[64, 14]` rows `[q_{t+1}, u_t]`, AntMaze
+//! `[512, 10]` rows `[x_t, y_t, a_t]`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -26,8 +23,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tch::{Kind, Tensor};
-use vtla::episode::{Dataset, Domain, Episode};
+use vtla::episode::{Dataset, Domain, Episode, Split};
+use vtla::palette::Palette;
 
+use super::TrajectoryLayout;
 use crate::error::{LearnError, Result};
 use crate::tensor_io;
 
@@ -41,7 +40,7 @@ pub struct CacheSpec {
     /// Image side.
     pub image_size: u32,
     /// Palette.
-    pub palette: String,
+    pub palette: Palette,
     /// Object ids `0..max_objects`.
     pub max_objects: i64,
 }
@@ -58,8 +57,8 @@ pub struct EpisodeTensors {
     pub records: Vec<u64>,
     /// Formula id per row.
     pub formula_ids: Vec<String>,
-    /// `train` / `val` per row.
-    pub splits: Vec<String>,
+    /// Split per row.
+    pub splits: Vec<Split>,
     /// Family code per row.
     pub families: Vec<u32>,
     /// `[R, N, 7]` f32.
@@ -95,6 +94,7 @@ struct Decoded {
     views: usize,
     ego: Vec<Vec<f32>>,
     traj: Vec<Vec<f32>>,
+    split: Split,
 }
 
 fn bad(dir: &Path, reason: String) -> LearnError {
@@ -109,6 +109,7 @@ pub type DemoArrays = (Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 /// Trajectory rows and ego state of each demonstration of an episode.
 pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoArrays> {
+    let layout = TrajectoryLayout::of(domain);
     let mut ego = Vec::with_capacity(ep.demos.len());
     let mut traj = Vec::with_capacity(ep.demos.len());
     for d in &ep.demos {
@@ -121,7 +122,8 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
                         .map(|r| r.iter().map(|&v| v as f32).collect())
                         .unwrap_or_default(),
                 );
-                let mut t = Vec::with_capacity(64 * 14);
+                // Row t = [q_{t+1}, u_t].
+                let mut t = Vec::with_capacity(layout.len());
                 for (k, uk) in u.iter().enumerate() {
                     let qn = q.get(k + 1).unwrap_or(&q[q.len() - 1]);
                     t.extend(qn.iter().chain(uk.iter()).map(|&v| v as f32));
@@ -144,7 +146,8 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
                         .map(|r| r.iter().map(|&v| v as f32).collect())
                         .unwrap_or_default(),
                 );
-                let mut t = Vec::with_capacity(512 * 10);
+                // Row t = [x_t, y_t, a_t].
+                let mut t = Vec::with_capacity(layout.len());
                 for (p, ak) in xy.iter().zip(&a) {
                     t.extend(p.iter().chain(ak.iter()).map(|&v| v as f32));
                 }
@@ -161,9 +164,9 @@ pub fn demo_arrays(ep: &Episode, domain: Domain) -> vtla::episode::Result<DemoAr
 pub fn view_image<'e>(
     ep: &'e Episode,
     view: &str,
-    palette: &str,
+    palette: Palette,
 ) -> std::result::Result<&'e vtla::episode::EpisodeImage, String> {
-    ep.image(view, palette)
+    ep.image(view, palette.name())
         .or_else(|| ep.image(view, "none"))
         .ok_or_else(|| {
             let have: Vec<&str> = ep
@@ -185,7 +188,11 @@ pub fn view_image<'e>(
 }
 
 /// The images of an episode's views in view order, `[C, 3, S, S]` u8 bytes.
-pub fn view_images(ep: &Episode, palette: &str, size: u32) -> std::result::Result<Vec<u8>, String> {
+pub fn view_images(
+    ep: &Episode,
+    palette: Palette,
+    size: u32,
+) -> std::result::Result<Vec<u8>, String> {
     let mut out = Vec::new();
     for v in &ep.record.views {
         let img = view_image(ep, &v.name, palette)?;
@@ -371,14 +378,14 @@ impl EpisodeTensors {
     }
 
     /// Record rows of a split.
-    pub fn rows_of(&self, split: &str) -> Vec<i64> {
+    pub fn rows_of(&self, split: Split) -> Vec<i64> {
         (0..self.records.len() as i64)
             .filter(|&r| self.splits[r as usize] == split)
             .collect()
     }
 
     /// Demonstration rows whose record is in `split`.
-    pub fn demos_of(&self, split: &str) -> Vec<i64> {
+    pub fn demos_of(&self, split: Split) -> Vec<i64> {
         let rec: Vec<i64> = Vec::<i64>::try_from(&self.demo_record).unwrap_or_default();
         rec.iter()
             .enumerate()
@@ -429,16 +436,22 @@ fn decode(ep: &Episode, spec: &CacheSpec) -> std::result::Result<Decoded, String
     }
     let (ego, traj) =
         demo_arrays(ep, spec.domain).map_err(|e| format!("record {}: {e}", ep.index()))?;
+    let split = ep
+        .record
+        .split
+        .parse()
+        .map_err(|e| format!("record {}: {e}", ep.index()))?;
     Ok(Decoded {
         features: g.features.clone(),
         oracle,
         edges: g.edges.clone(),
         node_object: g.object_nodes.clone(),
         tokens,
-        images: view_images(ep, &spec.palette, spec.image_size)?,
+        images: view_images(ep, spec.palette, spec.image_size)?,
         views: ep.record.views.len(),
         ego,
         traj,
+        split,
     })
 }
 
@@ -503,12 +516,12 @@ fn stack(dir: &Path, spec: &CacheSpec, decoded: Vec<(Episode, Decoded)>) -> Resu
         }
         records.push(ep.index());
         formula_ids.push(ep.record.formula_id.clone());
-        splits.push(ep.record.split.clone());
+        splits.push(d.split);
         families.push(ep.record.family_code);
     }
     let m = demo_record.len() as i64;
     let (r64, n64) = (r as i64, n as i64);
-    let (t, dd, e) = crate::config::domain_shape(spec.domain);
+    let (t, dd, e) = TrajectoryLayout::of(spec.domain).shape();
     let f32s = |v: &[f32], shape: &[i64]| Tensor::from_slice(v).reshape(shape);
     if traj.len() as i64 != m * t * dd || ego.len() as i64 != m * e {
         return Err(bad(

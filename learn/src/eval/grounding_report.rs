@@ -9,7 +9,7 @@ use std::path::Path;
 
 use vtla::episode::Dataset;
 
-use super::grounding_audit::{MetricSummary, TaskGrounding, attention_maps, paired, summarise};
+use super::grounding::{MetricSummary, TaskGrounding, attention_maps, paired, summarise};
 use super::task_set::TaskSet;
 use crate::Policy;
 use crate::error::{LearnError, Result};
@@ -163,7 +163,7 @@ impl GroundingReport<'_> {
                 .views
                 .iter()
                 .map(|v| {
-                    let img = crate::data::view_image(&ep, &v.name, &g.config.data.palette)
+                    let img = crate::data::view_image(&ep, &v.name, g.config.data.palette)
                         .map_err(|reason| LearnError::Dataset {
                             path: self.data.to_owned(),
                             reason,
