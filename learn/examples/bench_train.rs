@@ -240,6 +240,7 @@ fn synth_batch(cfg: &RunConfig, b: i64, n_max: i64, seed: u64) -> SynthBatch {
 }
 
 fn main() -> Result<()> {
+    vtla_learn::allocator::tune_for_tensors(); // before libtorch allocates
     let cli = Cli::parse();
     if cli.steps == 0 {
         bail!("--steps must be > 0");

@@ -15,6 +15,7 @@
 //! Only this crate links libtorch: the core library and `vtla-datagen`
 //! build without it.
 
+pub mod allocator;
 pub mod cli;
 pub mod config;
 pub mod data;

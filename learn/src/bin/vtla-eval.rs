@@ -417,6 +417,7 @@ fn parse_intervention(s: &str) -> std::result::Result<String, String> {
 }
 
 fn main() -> ExitCode {
+    vtla_learn::allocator::tune_for_tensors(); // before libtorch allocates
     vtla_learn::init_logging("warn");
     cli::exit_status(run(Args::parse()))
 }

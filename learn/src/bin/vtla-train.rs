@@ -136,6 +136,7 @@ struct SampleArgs {
 }
 
 fn main() -> ExitCode {
+    vtla_learn::allocator::tune_for_tensors(); // before libtorch allocates
     vtla_learn::init_logging("info");
     let cli = Cli::parse();
     let result = match cli.command {

@@ -126,6 +126,7 @@ struct CheckArgs {
 }
 
 fn main() -> ExitCode {
+    vtla_learn::allocator::tune_for_tensors(); // before libtorch allocates
     vtla_learn::init_logging("warn");
     vtla::exit::exit_status(run(Cli::parse()), |e| {
         vtla_learn::cli::is_refusal(e)
