@@ -12,8 +12,10 @@
 //!
 //! Both sides run this world: the dataset generator (`vtla-datagen`) records
 //! its demonstrations with [`Rollout::run`], and evaluation (`vtla-learn`)
-//! executes a candidate in the same ant: [`execute_actions`] replays a
-//! candidate's actions and [`follow_path`] tracks its xy path (execute.rs).
+//! executes a candidate in the same ant: [`track_path`] (track.rs, the
+//! executed verdict) drives it along a candidate's xy path on the path's
+//! timing; [`execute_actions`] replays a candidate's actions and
+//! [`follow_path`] follows its path's shape alone (execute.rs).
 //! Task sampling, A* routes and calibration stay in `vtla_datagen::antmaze`.
 //!
 //! [`Maze`] holds the map and the frame (4 m cells, `x = 4(col+0.5) - 24`,

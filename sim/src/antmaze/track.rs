@@ -183,9 +183,12 @@ impl CellRoute {
                 if (p[0] - centre[0]).abs().max((p[1] - centre[1]).abs()) > inner {
                     continue; // on the border: not entered yet
                 }
-                let between = maze.shortest_route(current, cell).unwrap_or_default();
-                let inserted = between.len().saturating_sub(2);
-                cells.extend(between.iter().skip(1).take(inserted).map(|&c| (c, i)));
+                if !maze.neighbours(current).any(|n| n == cell) {
+                    // Not side by side: the cells of a shortest route between.
+                    let between = maze.shortest_route(current, cell).unwrap_or_default();
+                    let inserted = between.len().saturating_sub(2);
+                    cells.extend(between.iter().skip(1).take(inserted).map(|&c| (c, i)));
+                }
                 cells.push((cell, i));
                 current = cell;
             }
